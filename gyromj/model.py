@@ -1,0 +1,436 @@
+"""Build the scene: compose the MJCF files with MjSpec and write the parameter set into them by name.
+
+``build(scenario)`` returns a :class:`Scene` holding the compiled model, its named operating point
+(static equilibrium, rotors at speed) and the addresses the run loop needs.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from gyromj.parameters import Gyro
+from gyromj.scenario import Scenario
+
+CORNERS = ("fl", "fr", "rl", "rr")
+# Mount elements 1..4: front left, front right, rear right, rear left (signs of x and y).
+MOUNT_SIGNS = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))
+PLATFORM_JOINTS = ("platform_yaw", "platform_pitch", "platform_roll")
+GYRO_GIMBALS = ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner")
+SPIN_JOINTS = ("gyro1_spin", "gyro2_spin")
+MISSILES = ("missile_1", "missile_2", "missile_3", "missile_4")
+# The launcher's elastic degrees of freedom, solved for the static equilibrium of the operating point.
+ELASTIC_JOINTS = (
+    "vehicle_heave",
+    "vehicle_pitch",
+    "vehicle_roll",
+    *(f"suspension_{c}" for c in CORNERS),
+    "pedestal_z",
+    "pedestal_pitch",
+    "pedestal_tilt",
+    "turret_z",
+    "turret_pitch",
+    "turret_tilt",
+    *(f"{m}_rail" for m in MISSILES),  # latched: they settle on their (soft) latch constraints
+)
+OPERATING_POINT = "operating_point"
+
+
+def mjcf_dir() -> Path:
+    """The folder of the bundled MJCF files."""
+    return Path(str(resources.files("gyromj.mjcf")))
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def mat_to_quat(mat: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.asarray(mat, dtype=float).reshape(9))
+    return quat
+
+
+@dataclass(frozen=True)
+class TurretLayout:
+    """Where the turret's parts sit, in the turret frame (origin at S_v, axes of the pedestal).
+
+    S_v is the centre of mass of the turret platform, the rail guide and the four missiles.
+    """
+
+    origin_in_pedestal: np.ndarray  # S_v in the pedestal frame, m
+    base: np.ndarray  # centre of the turret elements' upper ends (on the azimuth axis), m
+    platform_com: np.ndarray
+    platform_rot: np.ndarray  # turret platform axes (azimuth psi_pv about z)
+    trunnion: np.ndarray  # elevation axis point
+    rail_rot: np.ndarray  # rail guide axes (azimuth, then elevation theta_pv)
+    rail_com: np.ndarray
+    missile_com: tuple[np.ndarray, ...]
+
+
+def turret_layout(s: Scenario) -> TurretLayout:
+    """Place the turret's parts from the configuration (azimuth, elevation) of the scenario."""
+    t, ms = s.turret, s.missiles
+    base_in_pedestal = np.array([0.0, 0.0, s.pedestal.turret_mount_height + t.mount_length])
+    platform_rot = rot_z(t.azimuth)
+    rail_rot = platform_rot @ rot_y(-t.elevation)  # -theta about y raises the rails' x axis
+    platform_com = base_in_pedestal + np.array([0.0, 0.0, t.platform_com_height])
+    trunnion = platform_com + np.array([0.0, 0.0, t.rail_pivot_height])
+    rail_com = trunnion + rail_rot @ np.array(t.rail_guide_com)
+    missile_com = tuple(
+        trunnion + rail_rot @ np.array([ms.rear_x + ms.length / 2, sy * ms.rail_offset_y, sz * ms.rail_offset_z])
+        for sy, sz in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+    )
+    masses = [t.platform_mass, t.rail_guide_mass] + [ms.mass] * 4
+    points = [platform_com, rail_com, *missile_com]
+    s_v = sum(m * p for m, p in zip(masses, points)) / sum(masses)
+    return TurretLayout(
+        origin_in_pedestal=s_v,
+        base=base_in_pedestal - s_v,
+        platform_com=platform_com - s_v,
+        platform_rot=platform_rot,
+        trunnion=trunnion - s_v,
+        rail_rot=rail_rot,
+        rail_com=rail_com - s_v,
+        missile_com=tuple(p - s_v for p in missile_com),
+    )
+
+
+def missile_inertia(s: Scenario) -> list[float]:
+    """Solid cylinder along x: [polar, transverse, transverse], kg m^2."""
+    m, r, length = s.missiles.mass, s.missiles.diameter / 2, s.missiles.length
+    transverse = m * (3 * r**2 + length**2) / 12
+    return [m * r**2 / 2, transverse, transverse]
+
+
+def _set_inertial(body: mujoco.MjsBody, mass: float, inertia, pos=(0.0, 0.0, 0.0), rot=None) -> None:
+    body.mass = mass
+    body.inertia = list(inertia)
+    body.ipos = list(pos)
+    body.iquat = [1.0, 0.0, 0.0, 0.0] if rot is None else list(mat_to_quat(rot))
+    body.explicitinertial = True
+
+
+def _write_launcher(spec: mujoco.MjSpec, s: Scenario) -> None:
+    v, p, t, ms = s.vehicle, s.pedestal, s.turret, s.missiles
+
+    vehicle = spec.body("vehicle")
+    vehicle.pos = [0.0, 0.0, v.cg_height]
+    _set_inertial(vehicle, v.sprung_mass, [v.roll_inertia, v.pitch_inertia, v.yaw_inertia])
+    hull = spec.geom("vehicle_hull")
+    hull.size = [v.wheelbase / 2 + 0.9, v.track / 2 + 0.2, 0.45]  # visual only
+    hull.pos = [0.0, 0.0, 0.1]
+    spec.site("vehicle_imu").pos = [0.0, 0.0, 0.0]
+
+    for corner in CORNERS:
+        sx = 1.0 if corner[0] == "f" else -1.0
+        sy = 1.0 if corner[1] == "l" else -1.0
+        wheel_pos = [sx * v.wheelbase / 2, sy * v.track / 2, v.wheel_radius - v.cg_height]
+        wheel = spec.body(f"wheel_{corner}")
+        wheel.pos = wheel_pos
+        _set_inertial(wheel, v.unsprung_mass, v.unsprung_inertia)
+        joint = spec.joint(f"suspension_{corner}")
+        joint.stiffness = [v.suspension_stiffness, 0.0, 0.0]  # linear term only
+        joint.damping = [v.suspension_damping, 0.0, 0.0]  # linear term only
+        spec.geom(f"wheel_{corner}").size = [v.wheel_radius, 0.2, 0.0]
+        road = spec.body(f"road_{corner}")
+        road.pos = [wheel_pos[0], wheel_pos[1], 0.0]
+        tyre = spec.tendon(f"tyre_{corner}")
+        tyre.stiffness = [v.tyre_stiffness, 0.0, 0.0]  # linear term only
+        tyre.damping = [v.tyre_damping, 0.0, 0.0]  # linear term only
+        tyre.springlength = [-1.0, -1.0]  # unloaded at the nominal pose (length = wheel radius)
+
+    # Pedestal: S_w sits com_height above the elements' upper ends, the elements stand on the vehicle deck.
+    deck = np.array(v.pedestal_position)
+    pedestal = spec.body("pedestal")
+    pedestal.pos = list(deck + [0.0, 0.0, p.mount_length + p.com_height])
+    _set_inertial(pedestal, p.mass, [p.tilt_inertia, p.pitch_inertia, p.yaw_inertia])
+    box = spec.geom("pedestal_body")
+    box.size = [x / 2 for x in p.size]
+    box.pos = [0.0, 0.0, p.size[2] / 2 - p.com_height]
+    spec.site("pedestal_imu").pos = [0.0, 0.0, 0.0]
+    for i, (sx, sy) in enumerate(MOUNT_SIGNS, start=1):
+        xy = [sx * p.mount_half_length, sy * p.mount_half_width]
+        spec.site(f"vehicle_pedestal_mount_{i}").pos = list(deck + [xy[0], xy[1], 0.0])
+        spec.site(f"pedestal_mount_{i}").pos = [xy[0], xy[1], -p.com_height]
+        element = spec.tendon(f"pedestal_mount_{i}")
+        element.stiffness = [p.mount_stiffness[i - 1], 0.0, 0.0]  # linear term only
+        element.damping = [p.mount_damping[i - 1], 0.0, 0.0]  # linear term only
+        element.springlength = [-1.0, -1.0]  # unloaded at the nominal pose (length = mount_length)
+        txy = [sx * t.mount_half_length, sy * t.mount_half_width]
+        spec.site(f"pedestal_turret_mount_{i}").pos = [txy[0], txy[1], p.turret_mount_height]
+    spec.site("tgp_mount_pedestal").pos = list(p.tgp_position)
+
+    layout = turret_layout(s)
+    turret = spec.body("turret")
+    turret.pos = list(layout.origin_in_pedestal)
+    spec.site("turret_imu").pos = [0.0, 0.0, 0.0]
+    for i, (sx, sy) in enumerate(MOUNT_SIGNS, start=1):
+        spec.site(f"turret_mount_{i}").pos = list(
+            layout.base + [sx * t.mount_half_length, sy * t.mount_half_width, 0.0]
+        )
+        element = spec.tendon(f"turret_mount_{i}")
+        element.stiffness = [t.mount_stiffness[i - 1], 0.0, 0.0]  # linear term only
+        element.damping = [t.mount_damping[i - 1], 0.0, 0.0]  # linear term only
+        element.springlength = [-1.0, -1.0]
+    spec.site("tgp_mount_turret").pos = list(t.tgp_position)
+
+    platform = spec.body("turret_platform")
+    platform.pos = list(layout.platform_com)
+    platform.quat = list(mat_to_quat(layout.platform_rot))
+    _set_inertial(platform, t.platform_mass, t.platform_inertia)
+    spec.geom("turret_platform_body").size = [t.platform_radius, 0.08, 0.0]
+
+    rails = spec.body("rail_guide")
+    # The rail guide's frame sits at the trunnion; its CoM is rail_guide_com from there, along its axes.
+    rails.pos = list(layout.platform_rot.T @ (layout.trunnion - layout.platform_com))
+    rails.quat = list(mat_to_quat(rot_y(-t.elevation)))
+    _set_inertial(rails, t.rail_guide_mass, t.rail_guide_inertia, pos=t.rail_guide_com)
+    rail_box = spec.geom("rail_guide_body")
+    rail_box.size = [x / 2 for x in t.rail_guide_size]
+    rail_box.pos = [t.rail_guide_com[0], 0.0, 0.0]
+
+    inertia = missile_inertia(s)
+    for i, (name, com) in enumerate(zip(MISSILES, layout.missile_com), start=1):
+        body = spec.body(name)
+        body.pos = list(layout.rail_rot.T @ (com - layout.trunnion))
+        _set_inertial(body, ms.mass, inertia)
+        joint = spec.joint(f"{name}_rail")
+        joint.range = [0.0, ms.rail_length + ms.length]
+        spec.geom(f"{name}_body").size = [ms.diameter / 2, ms.length / 2, 0.0]
+        latch = spec.equality(f"{name}_latch")
+        latch.solref = [ms.latch_timeconst, 1.0]
+
+
+def _write_gyro(spec: mujoco.MjSpec, index: int, g: Gyro, spin_axis: int) -> None:
+    """Gyro ``index`` with its rotor spinning about platform axis ``spin_axis`` (0 = x, 1 = y)."""
+    outer = spec.body(f"gyro{index}_outer_frame")
+    outer.pos = list(g.position)
+    _set_inertial(outer, g.outer_frame_mass, g.outer_frame_inertia)
+    _set_inertial(spec.body(f"gyro{index}_inner_frame"), g.inner_frame_mass, g.inner_frame_inertia)
+    rotor_inertia = [g.rotor_equatorial_inertia] * 3
+    rotor_inertia[spin_axis] = g.rotor_polar_inertia
+    _set_inertial(spec.body(f"gyro{index}_rotor"), g.rotor_mass, rotor_inertia)
+    for gimbal in ("outer", "inner"):
+        joint = spec.joint(f"gyro{index}_{gimbal}")
+        joint.damping = [g.gimbal_damping, 0.0, 0.0]  # linear term only
+        joint.frictionloss = g.gimbal_friction
+        joint.range = [-g.gimbal_range, g.gimbal_range]
+        torquer = spec.actuator(f"gyro{index}_{gimbal}")
+        torquer.ctrlrange = [-g.torquer_limit, g.torquer_limit]
+    spin_motor = spec.actuator(f"gyro{index}_spin")
+    spin_motor.gainprm[0] = g.spin_motor_gain
+    spin_motor.biasprm[2] = -g.spin_motor_gain
+    spin_motor.forcerange = [-g.spin_motor_limit, g.spin_motor_limit]
+    r = g.rotor_radius
+    spec.geom(f"gyro{index}_outer_frame").size = [1.6 * r, 0.004, 0.0]  # visual only
+    spec.geom(f"gyro{index}_inner_frame").size = [1.3 * r, 1.3 * r, 1.3 * r]
+    spec.geom(f"gyro{index}_rotor").size = [r, 0.4 * r, 0.0]
+    marker = spec.geom(f"gyro{index}_rotor_marker")
+    marker.size = [0.15 * r, 0.15 * r, 0.15 * r]
+    # The marker sits on the rim, off the spin axis, so that the rotor's turning shows.
+    marker_pos = [0.0, 0.0, 0.0]
+    marker_pos[2] = 0.9 * r
+    marker_pos[spin_axis] = 0.45 * r
+    marker.pos = marker_pos
+
+
+def _write_platform(spec: mujoco.MjSpec, s: Scenario) -> None:
+    pl = s.platform
+    _set_inertial(spec.body("outer_frame"), pl.outer_frame_mass, pl.outer_frame_inertia)
+    _set_inertial(spec.body("inner_frame"), pl.inner_frame_mass, pl.inner_frame_inertia)
+    _set_inertial(spec.body("platform"), pl.mass, pl.inertia, pos=[0.0, 0.0, -pl.imbalance])
+    payload = spec.body("payload")
+    payload.pos = list(pl.payload_position)
+    _set_inertial(payload, pl.payload_mass, pl.payload_inertia)
+    for name in PLATFORM_JOINTS:
+        joint = spec.joint(name)
+        joint.damping = [pl.bearing_damping, 0.0, 0.0]  # linear term only
+        joint.frictionloss = pl.bearing_friction
+        if name != "platform_yaw":
+            joint.range = [-pl.tilt_range, pl.tilt_range]
+        else:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        spec.actuator(name).ctrlrange = [-pl.motor_limit, pl.motor_limit]
+    # Visual sizes of the frames (not physical: geoms carry no mass here).
+    spec.geom("outer_frame").size = [0.26, 0.26, 0.015]
+    spec.geom("outer_frame").pos = [0.0, 0.0, -0.2]
+    spec.geom("inner_frame").size = [0.22, 0.02, 0.12]
+    spec.geom("platform_deck").size = [0.17, 0.17, 0.01]
+    spec.geom("platform_deck").pos = [0.0, 0.0, -0.09]
+    spec.geom("payload_box").size = [0.125, 0.125, 0.075]
+    spec.site("platform_imu").pos = [0.0, 0.0, 0.0]
+    _write_gyro(spec, 1, s.gyro1, spin_axis=0)
+    _write_gyro(spec, 2, s.gyro2, spin_axis=1)
+
+
+def build_spec(s: Scenario, lock: Iterable[str] = ()) -> mujoco.MjSpec:
+    """Compose the scene and write the parameter set. Joints named in ``lock`` are removed, which welds
+    their body to its parent (used to study one body with the others held)."""
+    folder = mjcf_dir()
+    scene = mujoco.MjSpec.from_file(str(folder / "scene.xml"))
+    launcher = mujoco.MjSpec.from_file(str(folder / "launcher.xml"))
+    tgp = mujoco.MjSpec.from_file(str(folder / "gyro_platform.xml"))
+    _write_platform(tgp, s)
+    with quiet_empty_prefix():
+        scene.attach(launcher, frame=scene.worldbody.add_frame(), prefix="")
+        scene.attach(tgp, site=scene.site(f"tgp_mount_{s.platform.mount}"), prefix="")
+    _write_launcher(scene, s)
+    scene.option.timestep = s.sim.timestep
+    scene.option.integrator = {
+        "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    }[s.sim.integrator]
+    for name in lock:
+        joint = scene.joint(name)
+        if joint is None:
+            raise KeyError(f"cannot lock unknown joint {name!r}")
+        for eq in list(scene.equalities):
+            if eq.type == mujoco.mjtEq.mjEQ_JOINT and name in (eq.name1, eq.name2):
+                scene.delete(eq)
+        for act in list(scene.actuators):
+            if act.target == name:
+                scene.delete(act)
+        scene.delete(joint)
+    return scene
+
+
+_EMPTY_PREFIX = "Attaching a spec with an empty prefix"
+
+
+@contextmanager
+def quiet_empty_prefix():
+    """Silence MuJoCo's note on attaching without a prefix, and nothing else: names are unique across
+    the three MJCF files, and saving the composed scene (mj_saveLastXML) is tested to reload."""
+    previous = mujoco.get_mju_user_warning()
+
+    def handler(message: str) -> None:
+        if _EMPTY_PREFIX not in message:
+            if previous is not None:
+                previous(message)
+            else:
+                warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+    mujoco.set_mju_user_warning(handler)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=_EMPTY_PREFIX)
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    with quiet_empty_prefix():
+        return spec.compile()
+
+
+@dataclass
+class Scene:
+    """A compiled scene and its operating point."""
+
+    scenario: Scenario
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    locked: tuple[str, ...] = field(default_factory=tuple)
+
+    def has_joint(self, name: str) -> bool:
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0
+
+    def make_data(self) -> mujoco.MjData:
+        """New MjData at the operating point, with forward quantities computed."""
+        data = mujoco.MjData(self.model)
+        key = self.model.keyframe(OPERATING_POINT).id
+        mujoco.mj_resetDataKeyframe(self.model, data, key)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+
+def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Scene:
+    """Compile the scene and add its named operating point: the launcher at static equilibrium, the
+    platform at its initial angles, and the rotors at n_g with their spin motors commanding n_g.
+    (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
+    locked = tuple(lock)
+    spec = build_spec(s, locked)
+    model = compile_spec(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+
+    def present(name: str) -> bool:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0
+
+    for name, angle in zip(PLATFORM_JOINTS, s.platform.initial_angles):
+        if present(name):
+            data.joint(name).qpos = angle
+    if equilibrium:
+        static_equilibrium(model, data, [j for j in ELASTIC_JOINTS if present(j)])
+    for name, gyro in zip(SPIN_JOINTS, (s.gyro1, s.gyro2)):
+        if present(name):
+            data.joint(name).qvel = gyro.spin_rate
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0:
+            data.actuator(name).ctrl = gyro.spin_rate
+    spec.add_key(
+        name=OPERATING_POINT,
+        qpos=data.qpos.copy(),
+        qvel=data.qvel.copy(),
+        ctrl=data.ctrl.copy(),
+        mpos=data.mocap_pos.flatten().copy(),
+        mquat=data.mocap_quat.flatten().copy(),
+    )
+    model = compile_spec(spec)
+    return Scene(scenario=s, spec=spec, model=model, locked=locked)
+
+
+def static_equilibrium(
+    model: mujoco.MjModel, data: mujoco.MjData, joints: Iterable[str], iterations: int = 8, tol: float = 1e-9
+) -> None:
+    """Move the named single-DOF joints to where their generalised forces balance (velocities zero).
+
+    Newton's method on r(q) = M qacc restricted to those DOFs, with a finite-difference Jacobian;
+    the springs are linear, so two or three iterations converge.
+    """
+    dofs = np.array([model.joint(j).dofadr[0] for j in joints])
+    qadr = np.array([model.joint(j).qposadr[0] for j in joints])
+    data.qvel[:] = 0.0
+    spin_ctrl = data.ctrl.copy()
+    data.ctrl[:] = 0.0  # the equilibrium of the unactuated launcher
+
+    def residual() -> np.ndarray:
+        mujoco.mj_forward(model, data)
+        force = np.zeros(model.nv)
+        mujoco.mj_mulM(model, data, force, data.qacc)
+        return force[dofs].copy()
+
+    eps = 1e-6
+    for _ in range(iterations):
+        r = residual()
+        jac = np.zeros((len(dofs), len(dofs)))
+        for k, adr in enumerate(qadr):
+            data.qpos[adr] += eps
+            jac[:, k] = (residual() - r) / eps
+            data.qpos[adr] -= eps
+        step = np.linalg.solve(jac, -r)
+        data.qpos[qadr] += step
+        if np.max(np.abs(step)) < tol:
+            break
+    data.ctrl[:] = spin_ctrl
+    mujoco.mj_forward(model, data)

@@ -1,0 +1,233 @@
+"""Every physical quantity of the scene, in SI units, with its source.
+
+This module is the one place where numbers live. The MJCF files in ``mjcf/`` hold structure only;
+``gyromj.model`` writes these values into the scene by name, and the tests read them back from the
+compiled ``MjModel``.
+
+Each field states its unit and a source tag, as in ``shared/reference/domain.md``:
+
+* ``P``: stated in Koruba, Dziopa & Krzysztofik (2010);
+* ``V``: checked against a retrieved source;
+* ``D``: derived from physics with stated assumptions (domain.md);
+* ``estimate``: an engineering estimate made here; the reason is given.
+
+Axes: z up, x forward, y left. The paper's pitch (about its lateral axis) is a rotation about y here; its
+tilt (about its longitudinal axis) is a rotation about x (see the README's naming table).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+# 2513.27 rad/s is 24 000 rpm = 400 rev/s, the synchronous speed of a 2-pole motor on 400 Hz (domain.md §1.3).
+SPIN_400_HZ = 2.0 * math.pi * 400.0
+
+
+def q(default: Any, unit: str, source: str, **rules: Any) -> Any:
+    """A physical field: its default, unit and source tag, plus pydantic rules (gt, ge, le ...)."""
+    return Field(default, description=source, json_schema_extra={"unit": unit}, **rules)
+
+
+def qv(default: list[float], unit: str, source: str, n: int = 3, **rules: Any) -> Any:
+    """A vector field of fixed length n."""
+    return Field(
+        default_factory=lambda: list(default),
+        description=source,
+        json_schema_extra={"unit": unit},
+        min_length=n,
+        max_length=n,
+        **rules,
+    )
+
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class Section(BaseModel):
+    """A frozen, strictly typed section: unknown keys and wrong types are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+# --------------------------------------------------------------------------------------------------
+# Vehicle and road
+# --------------------------------------------------------------------------------------------------
+
+
+class Vehicle(Section):
+    """The carrier: a sprung body (heave, pitch, roll) on four suspension corners with point-follower tyres."""
+
+    speed: float = q(0.0, "m/s", "V_p; scenario setting (domain.md §3.2: 5-15 m/s cross-country)", ge=0)
+    sprung_mass: float = q(10000.0, "kg", "D: half-car of domain.md §3.3", gt=0)
+    pitch_inertia: float = q(2.0e4, "kg m^2", "D: half-car of domain.md §3.3", gt=0)
+    roll_inertia: float = q(6.0e3, "kg m^2", "estimate: 10 t box 2.4 m wide, 1.5 m high", gt=0)
+    yaw_inertia: float = q(2.2e4, "kg m^2", "estimate: slightly above the pitch inertia", gt=0)
+    wheelbase: float = q(4.0, "m", "D: half-car of domain.md §3.3", gt=0)
+    track: float = q(2.0, "m", "estimate: 2.5 m wide military truck", gt=0)
+    cg_height: float = q(1.3, "m", "estimate: sprung-mass centre above the road at rest", gt=0)
+    wheel_radius: float = q(0.55, "m", "estimate: 1.1 m military truck tyre", gt=0)
+    unsprung_mass: float = q(300.0, "kg", "D: 600 kg per axle, domain.md §3.3", gt=0)
+    unsprung_inertia: list[Positive] = qv([35.0, 45.0, 35.0], "kg m^2", "estimate: wheel and hub, principal")
+    suspension_stiffness: float = q(2.0e5, "N/m", "D: 4e5 N/m per axle, domain.md §3.3", gt=0)
+    suspension_damping: float = q(2.0e4, "N s/m", "D: 4e4 N s/m per axle, domain.md §3.3", ge=0)
+    tyre_stiffness: float = q(1.0e6, "N/m", "D: 2e6 N/m per axle, domain.md §3.3", gt=0)
+    tyre_damping: float = q(0.0, "N s/m", "D: the half-car of domain.md §3.3 has none", ge=0)
+    pedestal_position: list[float] = qv(
+        [-1.2, 0.0, 0.7], "m", "estimate: the pedestal's mount plane on the rear deck, vehicle frame"
+    )
+
+
+class Road(Section):
+    """The road under the wheels. Random ISO 8608 profiles come with the excitation issue."""
+
+    profile: Literal["flat", "bump"] = q("flat", "-", "scenario setting")
+    bump_height: float = q(0.05, "m", "estimate: a 5 cm cosine bump", gt=0)
+    bump_length: float = q(0.5, "m", "estimate: length of the cosine bump along the road", gt=0)
+    bump_distance: float = q(3.0, "m", "scenario setting: bump start ahead of the front axle at t = 0", ge=0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Launcher: pedestal, turret, missiles
+# --------------------------------------------------------------------------------------------------
+
+
+class Pedestal(Section):
+    """The pedestal (m_w, I_wx, I_wz) on four spring-damper elements k_w11..k_w14 / c_w11..c_w14.
+
+    Elements are numbered 1 = front left, 2 = front right, 3 = rear right, 4 = rear left, at
+    (+-mount_half_length, +-mount_half_width) from the pedestal's centre of mass S_w.
+    """
+
+    mass: float = q(400.0, "kg", "D: m_w, box estimate (domain.md §0)", gt=0)
+    tilt_inertia: float = q(40.0, "kg m^2", "D: I_wx, about x (domain.md §0)", gt=0)
+    pitch_inertia: float = q(55.0, "kg m^2", "D: I_wz, about the lateral axis (domain.md §0)", gt=0)
+    yaw_inertia: float = q(60.0, "kg m^2", "estimate: about the vertical axis (not a DOF)", gt=0)
+    mount_half_length: float = q(0.6, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_width: float = q(0.5, "m", "D: b of domain.md §2 'Mount parameters'", gt=0)
+    mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
+    mount_stiffness: list[Positive] = qv([1.5e5] * 4, "N/m", "D: k_w11..k_w14 (domain.md §0)", n=4)
+    mount_damping: list[NonNegative] = qv([600.0] * 4, "N s/m", "D: c_w11..c_w14 (domain.md §0)", n=4)
+    com_height: float = q(0.35, "m", "estimate: S_w above the elements' upper ends", gt=0)
+    size: list[float] = qv([1.4, 1.2, 0.7], "m", "estimate: visual box (length, width, height)")
+    turret_mount_height: float = q(0.4, "m", "estimate: upper deck (turret elements' lower ends) above S_w", gt=0)
+    tgp_position: list[float] = qv(
+        [0.45, 0.0, 0.55], "m", "estimate: the gyro platform's centre of rotation in the pedestal frame"
+    )
+
+
+class Turret(Section):
+    """The turret: turret platform (m_pl) turned by the azimuth, and the four-rail guide system (m_pr) raised
+    by the elevation, on four elements k_w21..k_w24 / c_w21..c_w24 (numbered as the pedestal's).
+
+    Its I_vx, I_vz and I_vxz follow from the configuration: the model adds the parts' inertias by the
+    parallel-axis rule about the turret's centre of mass S_v, and the three motions (vertical, pitch,
+    tilt) are about S_v as in the paper.
+    """
+
+    azimuth: float = q(0.0, "rad", "psi_pv, scenario setting (fixed after target lock, paper §1)")
+    elevation: float = q(0.5, "rad", "theta_pv, scenario setting (fixed after target lock, paper §1)", ge=0, le=1.4)
+    platform_mass: float = q(350.0, "kg", "estimate: m_pl, with m_pr it gives m_v = 600 kg (domain.md §0)", gt=0)
+    platform_inertia: list[Positive] = qv(
+        [60.0, 70.0, 95.0], "kg m^2", "estimate: principal I_pl about x', y', z' (sums to I_vx ~ 120)"
+    )
+    platform_radius: float = q(0.7, "m", "estimate: visual disc", gt=0)
+    platform_com_height: float = q(0.15, "m", "estimate: platform CoM above the turret elements' upper ends", gt=0)
+    rail_pivot_height: float = q(0.45, "m", "estimate: elevation trunnion above the platform CoM", gt=0)
+    rail_guide_mass: float = q(250.0, "kg", "estimate: m_pr", gt=0)
+    rail_guide_inertia: list[Positive] = qv(
+        [35.0, 55.0, 55.0], "kg m^2", "estimate: principal I_pr about the rail axes (x along the rails)"
+    )
+    rail_guide_com: list[float] = qv([0.15, 0.0, 0.0], "m", "estimate: CoM of the rails from the trunnion, rail frame")
+    rail_guide_size: list[float] = qv([1.7, 0.75, 0.5], "m", "estimate: visual box around the four rails")
+    mount_half_length: float = q(0.5, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_width: float = q(0.45, "m", "D: b of domain.md §2 'Mount parameters'", gt=0)
+    mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
+    mount_stiffness: list[Positive] = qv([1.0e6] * 4, "N/m", "D: k_w21..k_w24 (domain.md §0)", n=4)
+    mount_damping: list[NonNegative] = qv([2500.0] * 4, "N s/m", "D: c_w21..c_w24 (domain.md §0)", n=4)
+    tgp_position: list[float] = qv(
+        [0.0, 0.0, 0.1], "m", "estimate: the gyro platform's centre of rotation in the turret frame (option)"
+    )
+
+
+class Missiles(Section):
+    """Four missiles on the rails, two each side of the symmetry plane, one above the other (paper §1)."""
+
+    mass: float = q(10.5, "kg", "R: Grom missile (domain.md §2)", gt=0)
+    length: float = q(1.59, "m", "R: Grom missile (domain.md §2)", gt=0)
+    diameter: float = q(0.072, "m", "R: Grom missile (domain.md §2)", gt=0)
+    rail_length: float = q(1.5, "m", "D: launch stroke (domain.md §2)", gt=0)
+    rail_offset_y: float = q(0.25, "m", "estimate: rails at y = +-offset from the symmetry plane", gt=0)
+    rail_offset_z: float = q(0.15, "m", "estimate: upper/lower rail at z = +-offset in the rail frame", gt=0)
+    rear_x: float = q(-0.6, "m", "estimate: missile's rear end at rest, rail frame, from the trunnion")
+    latch_timeconst: float = q(0.005, "s", "estimate: stiffness of the latch constraint (>= 2 timesteps)", gt=0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Three-axis gyro platform and its gyroscopes
+# --------------------------------------------------------------------------------------------------
+
+
+class Gyro(Section):
+    """One two-axis gimballed gyroscope: rotor, inner frame (housing), outer frame, torquers, spin motor."""
+
+    position: list[float] = qv([0.0, 0.09, 0.0], "m", "estimate: gyro centre in the platform frame (l_g p)")
+    rotor_mass: float = q(0.5, "kg", "D: solid disc, r = 30 mm (domain.md §1.3)", gt=0)
+    rotor_polar_inertia: float = q(2.25e-4, "kg m^2", "D: J_go = m r^2 / 2 (domain.md §1.3)", gt=0)
+    rotor_equatorial_inertia: float = q(1.2e-4, "kg m^2", "D: J_gk = m r^2 / 4 + m h^2 / 12 (domain.md §1.3)", gt=0)
+    rotor_radius: float = q(0.03, "m", "D: domain.md §1.3 (visual)", gt=0)
+    spin_rate: float = q(SPIN_400_HZ, "rad/s", "D: n_g, 24 000 rpm, 2-pole motor on 400 Hz (domain.md §1.3)", gt=0)
+    inner_frame_mass: float = q(0.25, "kg", "D: housing 0.2-0.3 kg (domain.md §0)", gt=0)
+    inner_frame_inertia: list[Positive] = qv([2.0e-4] * 3, "kg m^2", "D: 1e-4 - 3e-4 (domain.md §0)")
+    outer_frame_mass: float = q(0.3, "kg", "D: domain.md §0", gt=0)
+    outer_frame_inertia: list[Positive] = qv([3.5e-4] * 3, "kg m^2", "D: 3e-4 - 4e-4 (domain.md §0)")
+    gimbal_damping: float = q(1.0e-3, "N m s/rad", "D: gimbal-bearing viscous damping (domain.md §0)", ge=0)
+    gimbal_friction: float = q(1.0e-4, "N m", "estimate: Coulomb bearing friction, 1/5000 of the torquer limit", ge=0)
+    gimbal_range: float = q(0.35, "rad", "estimate: stops at +-20 deg", gt=0, le=1.5)
+    torquer_limit: float = q(0.5, "N m", "V: Koruba group's gyro torque limit (domain.md §1.2)", gt=0)
+    spin_motor_gain: float = q(5.0e-3, "N m s/rad", "estimate: speed loop, time constant J_go/gain = 45 ms", gt=0)
+    spin_motor_limit: float = q(0.05, "N m", "estimate: small hysteresis motor", gt=0)
+
+
+def _gyro2_default() -> Gyro:
+    return Gyro(position=[0.0, -0.09, 0.0])
+
+
+class Platform(Section):
+    """The three-axis gyro platform (TGP): outer frame (yaw), inner frame (pitch), platform (roll)."""
+
+    mount: Literal["pedestal", "turret"] = q("pedestal", "-", "P: on the pedestal (paper §3); turret as an option")
+    outer_frame_mass: float = q(5.0, "kg", "D: 4-6 kg (domain.md §0)", gt=0)
+    outer_frame_inertia: list[Positive] = qv([0.18, 0.18, 0.22], "kg m^2", "D: 0.12-0.25 (domain.md §0)")
+    inner_frame_mass: float = q(3.5, "kg", "D: 3-4 kg (domain.md §0)", gt=0)
+    inner_frame_inertia: list[Positive] = qv([0.10, 0.09, 0.12], "kg m^2", "D: 0.08-0.12 (domain.md §0)")
+    mass: float = q(8.0, "kg", "D: platform deck with sensors (domain.md §1.4)", gt=0)
+    inertia: list[Positive] = qv([0.06, 0.06, 0.10], "kg m^2", "D: box estimate (domain.md §1.4)")
+    imbalance: float = q(2.0e-3, "m", "estimate: l_p, platform CoM below the centre of rotation", ge=0)
+    payload_mass: float = q(10.0, "kg", "estimate: the instrument payload ('independent observation base')", gt=0)
+    payload_inertia: list[Positive] = qv([0.071, 0.071, 0.104], "kg m^2", "D: 0.25 x 0.25 x 0.15 m box of 10 kg")
+    payload_position: list[float] = qv([0.0, 0.0, 0.0], "m", "estimate: balanced, CoM at the centre of rotation")
+    bearing_damping: float = q(0.05, "N m s/rad", "D: platform-bearing viscous damping (domain.md §0)", ge=0)
+    bearing_friction: float = q(0.1, "N m", "D: M_r, bearing and cable friction 0.1-1 N m (domain.md §1.3)", ge=0)
+    tilt_range: float = q(0.5, "rad", "estimate: pitch and roll stops at +-29 deg; yaw is unlimited", gt=0, le=1.5)
+    motor_limit: float = q(5.0, "N m", "D: platform unloading motor +-5 N m (domain.md §0)", gt=0)
+    initial_angles: list[float] = qv([0.0, 0.0, 0.0], "rad", "scenario setting: yaw, pitch, roll at t = 0")
+
+
+# --------------------------------------------------------------------------------------------------
+# Simulation settings
+# --------------------------------------------------------------------------------------------------
+
+
+class Sim(Section):
+    """Integrator, physics step and control period."""
+
+    integrator: Literal["RK4", "implicit"] = q(
+        "RK4", "-", "X: Euler and implicitfast diverge on gimballed rotors (domain.md §5.2)"
+    )
+    timestep: float = q(1.0e-4, "s", "X: h*omega_nut <= 0.2 for 200-300 Hz nutation (domain.md §5.2)", gt=0, le=1e-2)
+    ctrl_dt: float = q(1.0e-3, "s", "control period, a whole multiple of the timestep (zero-order hold)", gt=0)
+    progress: bool = q(True, "-", "show progress on stderr for runs longer than a few seconds of wall time")

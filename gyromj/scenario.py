@@ -1,0 +1,207 @@
+"""Scenarios: TOML files (bundled or any path) validated on load into one frozen tree.
+
+A scenario file has top-level ``name``, ``description``, ``duration`` and ``seed`` and one table per
+section of the parameter set (``[pedestal]``, ``[gyro1]``, ``[sim]`` ...). Anything it leaves out takes
+the default of ``gyromj.parameters``. ``--set key=value`` overrides any field by its dotted path.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, Field, ValidationError, model_validator
+
+from gyromj.parameters import (
+    Gyro,
+    Missiles,
+    Pedestal,
+    Platform,
+    Road,
+    Section,
+    Sim,
+    Turret,
+    Vehicle,
+    _gyro2_default,
+    q,
+)
+
+DEFAULT_SCENARIO = "bump"
+
+
+class ConfigError(ValueError):
+    """Bad input: the message names the field, the rule and the value received."""
+
+
+class Scenario(Section):
+    """A complete, validated run description."""
+
+    name: str = q("unnamed", "-", "scenario name")
+    description: str = q("", "-", "one line shown by `gyromj scenarios`")
+    duration: float = q(2.0, "s", "simulated time", gt=0)
+    seed: int = q(0, "-", "seed of every random choice in the run", ge=0)
+    sim: Sim = Field(default_factory=Sim)
+    road: Road = Field(default_factory=Road)
+    vehicle: Vehicle = Field(default_factory=Vehicle)
+    pedestal: Pedestal = Field(default_factory=Pedestal)
+    turret: Turret = Field(default_factory=Turret)
+    missiles: Missiles = Field(default_factory=Missiles)
+    platform: Platform = Field(default_factory=Platform)
+    gyro1: Gyro = Field(default_factory=Gyro)
+    gyro2: Gyro = Field(default_factory=_gyro2_default)
+
+    @model_validator(mode="after")
+    def _control_period_is_whole_multiple(self) -> Scenario:
+        ratio = self.sim.ctrl_dt / self.sim.timestep
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(
+                f"sim.ctrl_dt must be a whole multiple of sim.timestep ({self.sim.timestep:g} s), "
+                f"got {self.sim.ctrl_dt:g} s (ratio {ratio:.6g})"
+            )
+        return self
+
+    @property
+    def steps_per_control(self) -> int:
+        """Physics steps per control period."""
+        return round(self.sim.ctrl_dt / self.sim.timestep)
+
+    def flat(self) -> dict[str, Any]:
+        """The full resolved parameter set as {dotted.key: value}."""
+        return _flatten(self.model_dump())
+
+
+@dataclass(frozen=True)
+class BundledScenario:
+    name: str
+    description: str
+    path: Path
+
+
+def _scenario_dir() -> Path:
+    return Path(str(resources.files("gyromj") / "scenarios"))
+
+
+def bundled_scenarios() -> list[BundledScenario]:
+    """The scenarios shipped with the package, sorted by name."""
+    found = []
+    for path in sorted(_scenario_dir().glob("*.toml")):
+        raw = tomllib.loads(path.read_text())
+        found.append(BundledScenario(path.stem, str(raw.get("description", "")), path))
+    return found
+
+
+def resolve_path(name_or_path: str) -> Path:
+    """A bundled scenario's name, or the path of a TOML file."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        if not candidate.is_file():
+            raise ConfigError(f"scenario file {name_or_path!r} does not exist")
+        return candidate
+    bundled = {b.name: b.path for b in bundled_scenarios()}
+    if name_or_path not in bundled:
+        raise ConfigError(
+            f"unknown scenario {name_or_path!r}: bundled scenarios are {', '.join(sorted(bundled))}, "
+            "or give the path of a .toml file"
+        )
+    return bundled[name_or_path]
+
+
+def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Load, override and validate a scenario; raise ConfigError with one clear line on bad input."""
+    path = resolve_path(name_or_path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+    raw.setdefault("name", path.stem)
+    for item in overrides:
+        key, value = parse_override(item)
+        _set_dotted(raw, key, value)
+    return validate(raw, source=str(path))
+
+
+def validate(raw: dict[str, Any], source: str = "scenario") -> Scenario:
+    """Validate a raw dict into a Scenario, turning pydantic's errors into one ConfigError line."""
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: {_describe(exc)}") from None
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Parse ``key=value``; the value is a TOML literal (``5``, ``1e-4``, ``true``, ``[0, 0.1, 0]``)
+    or, failing that, a bare string (``road.profile=bump``)."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part.isidentifier() for part in key.split(".")):
+        raise ConfigError(f"--set must be key=value with a dotted key such as pedestal.mass=400, got {item!r}")
+    text = text.strip()
+    if not text:
+        raise ConfigError(f"--set {key}: the value is empty")
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    return key, value
+
+
+def _set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
+    node = raw
+    parts = key.split(".")
+    for part in parts[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"--set {key}: {part!r} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _field_info(loc: tuple[Any, ...]) -> tuple[type[BaseModel] | None, Any]:
+    """The model that owns the last element of loc, and that field's info (None if unknown)."""
+    model: type[BaseModel] = Scenario
+    for part in loc[:-1]:
+        field = model.model_fields.get(str(part))
+        annotation = field.annotation if field else None
+        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
+            return None, None
+        model = annotation
+    return model, model.model_fields.get(str(loc[-1])) if loc else None
+
+
+def _describe(exc: ValidationError) -> str:
+    """First error as 'field: rule, got value [unit]' (one line)."""
+    err = exc.errors()[0]
+    loc = tuple(p for p in err["loc"] if not isinstance(p, int))
+    dotted = ".".join(str(p) for p in err["loc"])
+    if err["type"] == "extra_forbidden":
+        owner, _ = _field_info(loc)
+        known = ", ".join(owner.model_fields) if owner else ""
+        return f"unknown key {dotted!r} (known keys here: {known})"
+    if err["type"] == "value_error" and not dotted:
+        return str(err["msg"]).removeprefix("Value error, ")
+    _, info = _field_info(loc)
+    unit = ""
+    if info is not None and isinstance(info.json_schema_extra, dict):
+        u = info.json_schema_extra.get("unit", "")
+        unit = f" [{u}]" if u and u != "-" else ""
+    value = err.get("input")
+    shown = "nothing" if err["type"] == "missing" else repr(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        shown = str(value)
+    rule = str(err["msg"]).replace("Input should be", "must be").replace("List should", "must")
+    why = f" ({info.description})" if err["type"] == "literal_error" and info is not None else ""
+    return f"{dotted} {rule}{unit}, got {shown}{why}"
