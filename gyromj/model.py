@@ -27,12 +27,10 @@ PLATFORM_JOINTS = ("platform_yaw", "platform_pitch", "platform_roll")
 GYRO_GIMBALS = ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner")
 SPIN_JOINTS = ("gyro1_spin", "gyro2_spin")
 MISSILES = ("missile_1", "missile_2", "missile_3", "missile_4")
+VEHICLE_JOINTS = ("vehicle_heave", "vehicle_pitch", "vehicle_roll", *(f"suspension_{c}" for c in CORNERS))
 # The launcher's elastic degrees of freedom, solved for the static equilibrium of the operating point.
 ELASTIC_JOINTS = (
-    "vehicle_heave",
-    "vehicle_pitch",
-    "vehicle_roll",
-    *(f"suspension_{c}" for c in CORNERS),
+    *VEHICLE_JOINTS,
     "pedestal_z",
     "pedestal_pitch",
     "pedestal_tilt",
@@ -210,7 +208,7 @@ def _write_launcher(spec: mujoco.MjSpec, s: Scenario) -> None:
     rail_box.pos = [t.rail_guide_com[0], 0.0, 0.0]
 
     inertia = missile_inertia(s)
-    for i, (name, com) in enumerate(zip(MISSILES, layout.missile_com), start=1):
+    for name, com in zip(MISSILES, layout.missile_com):
         body = spec.body(name)
         body.pos = list(layout.rail_rot.T @ (com - layout.trunnion))
         _set_inertial(body, ms.mass, inertia)
@@ -221,10 +219,11 @@ def _write_launcher(spec: mujoco.MjSpec, s: Scenario) -> None:
         latch.solref = [ms.latch_timeconst, 1.0]
 
 
-def _write_gyro(spec: mujoco.MjSpec, index: int, g: Gyro, spin_axis: int) -> None:
-    """Gyro ``index`` with its rotor spinning about platform axis ``spin_axis`` (0 = x, 1 = y)."""
+def _write_gyro(spec: mujoco.MjSpec, index: int, g: Gyro, position: list[float], spin_axis: int) -> None:
+    """Gyro ``index`` at ``position`` (platform frame) with its rotor spinning about platform axis
+    ``spin_axis`` (0 = x, 1 = y)."""
     outer = spec.body(f"gyro{index}_outer_frame")
-    outer.pos = list(g.position)
+    outer.pos = list(position)
     _set_inertial(outer, g.outer_frame_mass, g.outer_frame_inertia)
     _set_inertial(spec.body(f"gyro{index}_inner_frame"), g.inner_frame_mass, g.inner_frame_inertia)
     rotor_inertia = [g.rotor_equatorial_inertia] * 3
@@ -279,8 +278,8 @@ def _write_platform(spec: mujoco.MjSpec, s: Scenario) -> None:
     spec.geom("platform_deck").pos = [0.0, 0.0, -0.09]
     spec.geom("payload_box").size = [0.125, 0.125, 0.075]
     spec.site("platform_imu").pos = [0.0, 0.0, 0.0]
-    _write_gyro(spec, 1, s.gyro1, spin_axis=0)
-    _write_gyro(spec, 2, s.gyro2, spin_axis=1)
+    _write_gyro(spec, 1, s.gyro1, pl.gyro1_position, spin_axis=0)
+    _write_gyro(spec, 2, s.gyro2, pl.gyro2_position, spin_axis=1)
 
 
 def build_spec(s: Scenario, lock: Iterable[str] = ()) -> mujoco.MjSpec:
@@ -310,6 +309,9 @@ def build_spec(s: Scenario, lock: Iterable[str] = ()) -> mujoco.MjSpec:
         for act in list(scene.actuators):
             if act.target == name:
                 scene.delete(act)
+        for sensor in list(scene.sensors):
+            if sensor.objtype == mujoco.mjtObj.mjOBJ_JOINT and sensor.objname == name:
+                scene.delete(sensor)
         scene.delete(joint)
     return scene
 
@@ -382,7 +384,11 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
         if present(name):
             data.joint(name).qpos = angle
     if equilibrium:
-        static_equilibrium(model, data, [j for j in ELASTIC_JOINTS if present(j)])
+        wheels = [model.body(f"wheel_{c}").id for c in CORNERS]
+        mocap = [model.body(f"road_{c}").mocapid[0] for c in CORNERS]
+        for _ in range(3):  # the road points follow the wheels' small horizontal shift under load
+            static_equilibrium(model, data, [j for j in ELASTIC_JOINTS if present(j)])
+            data.mocap_pos[mocap, :2] = data.xpos[wheels, :2]
     for name, gyro in zip(SPIN_JOINTS, (s.gyro1, s.gyro2)):
         if present(name):
             data.joint(name).qvel = gyro.spin_rate

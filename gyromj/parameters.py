@@ -174,7 +174,6 @@ class Missiles(Section):
 class Gyro(Section):
     """One two-axis gimballed gyroscope: rotor, inner frame (housing), outer frame, torquers, spin motor."""
 
-    position: list[float] = qv([0.0, 0.09, 0.0], "m", "estimate: gyro centre in the platform frame (l_g p)")
     rotor_mass: float = q(0.5, "kg", "D: solid disc, r = 30 mm (domain.md §1.3)", gt=0)
     rotor_polar_inertia: float = q(2.25e-4, "kg m^2", "D: J_go = m r^2 / 2 (domain.md §1.3)", gt=0)
     rotor_equatorial_inertia: float = q(1.2e-4, "kg m^2", "D: J_gk = m r^2 / 4 + m h^2 / 12 (domain.md §1.3)", gt=0)
@@ -192,10 +191,6 @@ class Gyro(Section):
     spin_motor_limit: float = q(0.05, "N m", "estimate: small hysteresis motor", gt=0)
 
 
-def _gyro2_default() -> Gyro:
-    return Gyro(position=[0.0, -0.09, 0.0])
-
-
 class Platform(Section):
     """The three-axis gyro platform (TGP): outer frame (yaw), inner frame (pitch), platform (roll)."""
 
@@ -210,6 +205,8 @@ class Platform(Section):
     payload_mass: float = q(10.0, "kg", "estimate: the instrument payload ('independent observation base')", gt=0)
     payload_inertia: list[Positive] = qv([0.071, 0.071, 0.104], "kg m^2", "D: 0.25 x 0.25 x 0.15 m box of 10 kg")
     payload_position: list[float] = qv([0.0, 0.0, 0.0], "m", "estimate: balanced, CoM at the centre of rotation")
+    gyro1_position: list[float] = qv([0.0, 0.09, 0.0], "m", "estimate: gyro 1 centre, platform frame (|.| = l_g1p)")
+    gyro2_position: list[float] = qv([0.0, -0.09, 0.0], "m", "estimate: gyro 2 centre, platform frame (|.| = l_g2p)")
     bearing_damping: float = q(0.05, "N m s/rad", "D: platform-bearing viscous damping (domain.md §0)", ge=0)
     bearing_friction: float = q(0.1, "N m", "D: M_r, bearing and cable friction 0.1-1 N m (domain.md §1.3)", ge=0)
     tilt_range: float = q(0.5, "rad", "estimate: pitch and roll stops at +-29 deg; yaw is unlimited", gt=0, le=1.5)

@@ -26,7 +26,6 @@ from gyromj.parameters import (
     Sim,
     Turret,
     Vehicle,
-    _gyro2_default,
     q,
 )
 
@@ -52,7 +51,7 @@ class Scenario(Section):
     missiles: Missiles = Field(default_factory=Missiles)
     platform: Platform = Field(default_factory=Platform)
     gyro1: Gyro = Field(default_factory=Gyro)
-    gyro2: Gyro = Field(default_factory=_gyro2_default)
+    gyro2: Gyro = Field(default_factory=Gyro)
 
     @model_validator(mode="after")
     def _control_period_is_whole_multiple(self) -> Scenario:

@@ -97,18 +97,24 @@ class RoadDriver:
 
 
 class Peaks:
-    """Running peaks of the summary's angles and torques (memory independent of the run's length)."""
+    """Running peaks of the summary's angles and torques (memory independent of the run's length).
 
-    def __init__(self, scene: Scene):
+    Gimbal angles are absolute; the launcher's angles (vehicle, pedestal, turret) are measured from the
+    static equilibrium of the operating point, so that a peak is a vibration, not the static pose.
+    """
+
+    def __init__(self, scene: Scene, start: mujoco.MjData):
         m = scene.model
         self.joints = [j for j in PEAK_ANGLE_JOINTS if scene.has_joint(j)]
         self.qadr = np.array([m.joint(j).qposadr[0] for j in self.joints], dtype=int)
+        gimbal = set(PLATFORM_JOINTS) | set(GYRO_GIMBALS)
+        self.reference = np.array([0.0 if j in gimbal else start.qpos[a] for j, a in zip(self.joints, self.qadr)])
         self.angle = np.zeros(len(self.joints))
         self.actuators = [m.actuator(i).name for i in range(m.nu)]
         self.torque = np.zeros(m.nu)
 
     def update(self, data: mujoco.MjData) -> None:
-        np.maximum(self.angle, np.abs(data.qpos[self.qadr]), out=self.angle)
+        np.maximum(self.angle, np.abs(data.qpos[self.qadr] - self.reference), out=self.angle)
         np.maximum(self.torque, np.abs(data.actuator_force), out=self.torque)
 
     def summary(self) -> dict[str, Any]:
@@ -180,7 +186,7 @@ def run(
     steps = scenario.steps_per_control
     n_control = math.ceil(round(duration / scenario.sim.ctrl_dt, 9))
     road = RoadDriver(scene)
-    peaks = Peaks(scene)
+    peaks = Peaks(scene, d)
     progress = Progress(duration, scenario.sim.progress)
     seen = np.array([d.warning[w].number for w in range(len(d.warning))])
 

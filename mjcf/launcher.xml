@@ -7,7 +7,7 @@
   This file holds the mechanism's structure: bodies, joints, sites, tendons, actuators and sensors, all
   named. Every physical number in it (masses, inertias, attachment points, stiffnesses, lengths) is a
   placeholder: gyromj.model writes the values of the parameter set (gyromj/parameters.py) by name before
-  compiling. Read the compiled values with `gyromj info-model` or from MjModel, never from here.
+  compiling. Read the values with `gyromj params` or from the compiled MjModel, never from here.
 
   The world frame travels with the vehicle at V_p (a Galilean frame: for constant V_p the dynamics are the
   same), and the road slides under the four road followers; gyromj.road gives the height under each wheel.

@@ -1,0 +1,142 @@
+"""The elastic launcher against closed forms: static sag, natural frequencies, energy conservation."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from gyromj.model import MISSILES, build
+
+from helpers import FRICTIONLESS, continuous_jacobians, dof, scenario, scene_with_only
+from test_gyro_laws import zero_crossing_frequency
+
+G = 9.81
+
+
+def tgp_mass(s) -> float:
+    pl = s.platform
+    gyros = sum(g.rotor_mass + g.inner_frame_mass + g.outer_frame_mass for g in (s.gyro1, s.gyro2))
+    return pl.outer_frame_mass + pl.inner_frame_mass + pl.mass + pl.payload_mass + gyros
+
+
+def turret_mass(s) -> float:
+    return s.turret.platform_mass + s.turret.rail_guide_mass + 4 * s.missiles.mass
+
+
+def test_static_sag_is_supported_weight_over_total_stiffness():
+    # From the unloaded nominal pose, with the vehicle held and the gyro platform's joints locked (its
+    # slow pendulum modes would keep the pedestal moving), let the launcher settle under gravity. The
+    # elements' damping is raised tenfold to settle in a few seconds; it does not enter the static sag.
+    s = scenario(
+        "sim.integrator='implicit'",
+        "sim.timestep=0.0005",
+        "sim.ctrl_dt=0.0005",
+        "pedestal.mount_damping=[6000, 6000, 6000, 6000]",
+        "turret.mount_damping=[25000, 25000, 25000, 25000]",
+    )
+    joints = ["pedestal_z", "pedestal_pitch", "pedestal_tilt", "turret_z", "turret_pitch", "turret_tilt"]
+    scene = scene_with_only(s, joints + [f"{name}_rail" for name in MISSILES], equilibrium=False)
+    m = scene.model
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, nstep=12000)  # 6 s: the slowest mount mode (6 Hz, zeta 0.08) decays to ~1e-5
+    launcher = [dof(m, j) for j in joints]
+    assert np.abs(d.qvel[launcher]).max() < 1e-5  # settled
+    pedestal_weight = G * (s.pedestal.mass + turret_mass(s) + tgp_mass(s))
+    turret_weight = G * turret_mass(s)
+    # The sag at the elements' centroid (their mean compression; equal elements): within 1 % of W / sum k.
+    # (S_v is not above the centroid, so the turret also pitches a little under its own weight.)
+    for body, weight, k in (
+        ("pedestal", pedestal_weight, s.pedestal.mount_stiffness),
+        ("turret", turret_weight, s.turret.mount_stiffness),
+    ):
+        ids = [m.tendon(f"{body}_mount_{i}").id for i in range(1, 5)]
+        compression = m.tendon_lengthspring[ids, 0] - d.ten_length[ids]
+        assert compression.mean() == pytest.approx(weight / sum(k), rel=1e-2)
+
+
+def analytic_frequencies(m, d, body: str, k: list[float]) -> np.ndarray:
+    """Frequencies [Hz] of heave/pitch/tilt from K = sum k_i a_i a_i^T (element positions) and the
+    compiled mass matrix."""
+    origin = d.xpos[m.body(body).id]
+    stiffness = np.zeros((3, 3))
+    for i in range(4):
+        x, y = (d.site(f"{body}_mount_{i + 1}").xpos - origin)[:2]
+        arm = np.array([1.0, -x, y])
+        stiffness += k[i] * np.outer(arm, arm)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    eig = np.linalg.eigvals(np.linalg.solve(full, stiffness))
+    return np.sort(np.sqrt(eig.real)) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("body", ["pedestal", "turret"])
+def test_mount_frequencies_match_the_analytic_values(body):
+    # Each body with the others locked, gravity and damping off (gravity adds a pendulum term -m g h
+    # to the pitch and tilt stiffness, a separate effect).
+    s = scenario(f"{body}.mount_damping=[0, 0, 0, 0]")
+    k = getattr(s, body).mount_stiffness
+    scene = scene_with_only(s, [f"{body}_z", f"{body}_pitch", f"{body}_tilt"], equilibrium=False)
+    m = scene.model
+    m.opt.gravity[:] = 0
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    dq, dv = continuous_jacobians(m, d)
+    a = np.block([[np.zeros((3, 3)), np.eye(3)], [dq, dv]])
+    engine = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * np.pi)
+    np.testing.assert_allclose(engine, analytic_frequencies(m, d, body, k), rtol=2e-2)
+
+
+def test_pedestal_heave_free_vibration_has_the_closed_form_period():
+    # Time domain: pedestal heave alone, f = sqrt(sum k / m) / 2 pi with m the mass it carries.
+    s = scenario("pedestal.mount_damping=[0, 0, 0, 0]")
+    scene = scene_with_only(s, ["pedestal_z"], equilibrium=False)
+    m = scene.model
+    m.opt.gravity[:] = 0
+    d = mujoco.MjData(m)
+    d.joint("pedestal_z").qpos = 1e-3
+    n = 20000  # 2 s, about 7.5 periods
+    t, z = np.empty(n), np.empty(n)
+    for i in range(n):
+        mujoco.mj_step(m, d)
+        t[i], z[i] = d.time, d.joint("pedestal_z").qpos[0]
+    carried = s.pedestal.mass + turret_mass(s) + tgp_mass(s)
+    expected = np.sqrt(sum(s.pedestal.mount_stiffness) / carried) / (2 * np.pi)
+    assert zero_crossing_frequency(t, z) == pytest.approx(expected, rel=2e-3)
+
+
+def test_free_vibration_conserves_energy():
+    # Damping, friction and actuation off, rotors still, vehicle at rest, missiles held rigidly (their
+    # latch is a soft, dissipative constraint); energy measured from the static equilibrium.
+    s = scenario(
+        *FRICTIONLESS,
+        "vehicle.suspension_damping=0",
+        "pedestal.mount_damping=[0, 0, 0, 0]",
+        "turret.mount_damping=[0, 0, 0, 0]",
+        "gyro1.spin_rate=1e-12",
+        "gyro2.spin_rate=1e-12",
+    )
+    scene = build(s, lock=[f"{name}_rail" for name in MISSILES])
+    m = scene.model
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    d = scene.make_data()
+    d.qvel[:] = 0
+    mujoco.mj_forward(m, d)
+    rest_energy = d.energy.sum()
+    for joint, offset in (
+        ("pedestal_z", 1e-3),
+        ("pedestal_pitch", 1e-3),
+        ("pedestal_tilt", 1e-3),
+        ("turret_z", 1e-3),
+        ("turret_pitch", 1e-3),
+        ("turret_tilt", 1e-3),
+    ):
+        d.qpos[m.joint(joint).qposadr[0]] += offset
+    mujoco.mj_forward(m, d)
+    e0 = d.energy.sum()
+    energy = np.empty(200)
+    for i in range(200):  # 2 s
+        mujoco.mj_step(m, d, nstep=100)
+        energy[i] = d.energy.sum()
+    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-5
+    assert dof(m, "platform_roll") >= 0  # the free platform swings along, conservatively

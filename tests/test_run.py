@@ -1,0 +1,112 @@
+"""The headless run and the command line: determinism, summary keys, bad input, divergence."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gyromj
+from gyromj.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, main
+
+from helpers import scenario
+
+
+def trajectory(s: gyromj.Scenario) -> np.ndarray:
+    states = []
+    gyromj.run(s, observers=[lambda scene, d: states.append(np.concatenate([d.qpos, d.qvel]))])
+    return np.array(states)
+
+
+def test_same_scenario_and_seed_give_identical_trajectories():
+    s = scenario("duration=0.3", name="bump")
+    a, b = trajectory(s), trajectory(s)
+    assert a.shape == (300, a.shape[1])
+    assert np.array_equal(a, b)  # bit for bit
+
+
+@pytest.mark.skip(reason="no bundled scenario draws random numbers yet: the random road arrives with issue 5")
+def test_different_seeds_give_different_trajectories():
+    pass
+
+
+def test_summary_json_has_the_stable_keys(tmp_path, capsys):
+    out = tmp_path / "summary.json"
+    assert main(["run", "bump", "--duration", "0.2", "--seed", "7", "--summary-json", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    for key in ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "peak_angle_rad", "peak_torque_nm"):
+        assert key in summary
+    assert summary["scenario"] == "bump" and summary["seed"] == 7
+    assert summary["sim_time_s"] == pytest.approx(0.2)
+    printed = capsys.readouterr().out
+    assert "real time" in printed and "peak angles" in printed
+
+
+def test_the_bump_moves_the_launcher_and_a_flat_road_does_not():
+    bump = gyromj.run(scenario("duration=1.0", name="bump")).summary["peak_angle_rad"]
+    rest = gyromj.run(scenario("duration=1.0", "vehicle.speed=10.0", name="rest")).summary["peak_angle_rad"]
+    assert bump["vehicle_pitch"] > 1e-3  # a 5 cm bump over a 4 m wheelbase: about 10 mrad
+    assert rest["vehicle_pitch"] < 1e-6  # starts at the static equilibrium, nothing to excite
+
+
+BAD_INPUTS = [
+    (["--set", "pedestal.mass=-3"], ["pedestal.mass", "greater than 0", "-3"]),
+    (["--set", "pedestal.mas=3"], ["unknown key", "pedestal.mas"]),
+    (["--set", "pedestal.mass=abc"], ["pedestal.mass", "valid number", "'abc'"]),
+    (["--set", "turret.mount_stiffness=[1e6, 1e6, 0, 1e6]"], ["turret.mount_stiffness.2", "greater than 0", "0"]),
+    (["--set", "sim.timestep=0"], ["sim.timestep", "greater than 0", "0"]),
+    (["--set", "sim.ctrl_dt=0.00015"], ["sim.ctrl_dt", "whole multiple", "0.00015"]),
+    (["--set", "sim.integrator=Euler"], ["sim.integrator", "'RK4' or 'implicit'", "'Euler'", "diverge"]),
+    (["--set", "novalue"], ["--set", "key=value", "'novalue'"]),
+    (["--set", "pedestal.mass="], ["--set pedestal.mass", "empty"]),
+    (["--duration", "-1"], ["duration", "greater than 0", "-1"]),
+    (["--seed", "-2"], ["seed", "greater than or equal to 0", "-2"]),
+]
+
+
+@pytest.mark.parametrize(("args", "expected"), BAD_INPUTS, ids=[a[-1] for a, _ in BAD_INPUTS])
+def test_bad_input_gets_one_clear_line_and_exit_2(args, expected, capsys):
+    assert main(["run", "rest", *args]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    for fragment in expected:
+        assert fragment in err
+
+
+def test_unknown_scenario_and_malformed_toml(tmp_path, capsys):
+    assert main(["run", "no-such-scenario"]) == EXIT_BAD_INPUT
+    assert "unknown scenario 'no-such-scenario'" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = [\n")
+    assert main(["run", str(bad)]) == EXIT_BAD_INPUT
+    assert "not valid TOML" in capsys.readouterr().err
+    wrong_type = tmp_path / "wrong.toml"
+    wrong_type.write_text('duration = "long"\n')
+    assert main(["run", str(wrong_type)]) == EXIT_BAD_INPUT
+    assert "duration must be a valid number [s], got 'long'" in capsys.readouterr().err
+
+
+def test_summary_json_into_a_missing_folder_is_refused(tmp_path, capsys):
+    assert main(["run", "rest", "--summary-json", str(tmp_path / "nope" / "s.json")]) == EXIT_BAD_INPUT
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_diverging_physics_stops_with_exit_3_naming_the_warning(capsys):
+    # A 5 ms RK4 step on tyres a thousand times too stiff: h omega far beyond RK4's stability limit.
+    args = ["--set", "sim.timestep=0.005", "--set", "sim.ctrl_dt=0.005", "--set", "vehicle.tyre_stiffness=1e12"]
+    assert main(["run", "rest", *args]) == EXIT_DIVERGED
+    err = capsys.readouterr().err
+    assert "mjWARN_BAD" in err and "t = " in err
+
+
+def test_console_script_never_shows_a_traceback():
+    exe = Path(sys.executable).with_name("gyromj")
+    done = subprocess.run([str(exe), "run", "--set", "pedestal.mass=-1"], capture_output=True, text=True)
+    assert done.returncode == EXIT_BAD_INPUT
+    assert "Traceback" not in done.stderr and "pedestal.mass" in done.stderr
+    listed = subprocess.run([str(exe), "scenarios"], capture_output=True, text=True, check=True).stdout
+    assert all(b.name in listed for b in gyromj.bundled_scenarios())
