@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -46,24 +47,104 @@ def _check_writable(path: str, flag: str) -> Path:
     return out
 
 
+def _every(rate_hz: float | None, ctrl_dt: float, flag: str, default: int | None) -> int | None:
+    """Control periods per logged sample for a rate in Hz; the rate must divide the control rate."""
+    if rate_hz is None:
+        return default
+    ctrl_hz = 1.0 / ctrl_dt
+    if not rate_hz > 0 or rate_hz > ctrl_hz * (1 + 1e-9):
+        raise ValueError(f"{flag} must be > 0 and at most the control rate {ctrl_hz:g} Hz, got {rate_hz:g}")
+    n = ctrl_hz / rate_hz
+    if abs(n - round(n)) > 1e-6 * n:
+        raise ValueError(f"{flag} must divide the control rate {ctrl_hz:g} Hz a whole number of times, got {rate_hz:g}")
+    return round(n)
+
+
+class _StopSignal:
+    """Turns SIGINT / SIGTERM into a polite stop of the run loop (the log is then closed properly)."""
+
+    def __init__(self):
+        self.received: int | None = None
+        self.previous = {}
+
+    def __enter__(self) -> _StopSignal:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.received = signum
+
+    def __call__(self) -> bool:
+        return self.received is not None
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
-    from gyromj.simulate import run
+    from gyromj.mcaplog import McapLog, check_output_path, default_log_path
+    from gyromj.model import build
+    from gyromj.simulate import PhysicsError, run
 
-    if args.out is not None:
-        print(
-            "gyromj run: --out is not available yet: MCAP logging arrives with its own issue; "
-            "use --summary-json for the figures",
-            file=sys.stderr,
-        )
-        return EXIT_BAD_INPUT
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
-    result = run(s)
-    _print_summary(result.summary)
+    signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", 1)
+    tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
+    if args.no_log and (args.out or args.live):
+        raise ValueError("--no-log cannot be combined with --out or --live")
+    scene = build(s)
+    log = None
+    if not args.no_log:
+        out = Path(args.out) if args.out else default_log_path(s.name)
+        check_output_path(out, args.force)
+        source = scenarios.resolve_path(args.scenario).read_text()
+        if args.set or args.duration is not None or args.seed is not None:
+            source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
+        log = McapLog(
+            scene,
+            out,
+            scenario_source=source,
+            signal_every=signal_every,
+            tf_every=tf_every,
+            force=args.force,
+            live=args.live,
+            live_port=args.live_port,
+        )
+        if args.live:
+            print(f"  serving live to Foxglove on ws://127.0.0.1:{args.live_port}", file=sys.stderr)
+    with _StopSignal() as stop:
+        try:
+            result = run(s, scene=scene, observers=[log] if log else [], stop=stop)
+        except PhysicsError as exc:
+            if log is not None:
+                log.close({"diverged": str(exc), "sim_time_s": exc.sim_time})
+                print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
+            raise
+        except BaseException:
+            if log is not None:
+                log.close()
+            raise
+    summary = result.summary
+    if log is not None:
+        summary["log"] = str(log.path)
+        log.close(summary)
+    _print_summary(summary)
+    if log is not None:
+        print(f"  log written to {log.path}")
     if summary_path is not None:
-        summary_path.write_text(json.dumps(result.summary, indent=2, sort_keys=True) + "\n")
+        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         print(f"  summary written to {summary_path}")
+    if stop.received is not None:
+        name = signal.Signals(stop.received).name
+        print(
+            f"gyromj run: interrupted by {name} at t = {summary['sim_time_s']:.3f} s; "
+            "the log was closed and holds everything simulated up to then",
+            file=sys.stderr,
+        )
+        return 128 + stop.received
     return 0
 
 
@@ -89,6 +170,30 @@ def cmd_params(args: argparse.Namespace) -> int:
         info = model.model_fields[name]
         unit = (info.json_schema_extra or {}).get("unit", "-")
         print(f"{key:<40} {value!s:<28} {unit:<10} {info.description or ''}")
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from gyromj.logread import describe, scan
+
+    info = scan(Path(args.log))
+    print(describe(info))
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from gyromj.logread import scan
+    from gyromj.plots import plot_log
+
+    log = Path(args.log)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    if not out.parent.exists():
+        raise ValueError(f"--out {out}: the folder {str(out.parent)!r} does not exist")
+    scan(log)  # fails early and clearly on a file that is not MCAP
+    for path in plot_log(log, out):
+        print(path)
     return 0
 
 
@@ -132,7 +237,13 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run a scenario headless and print its summary")
     scenario_args(p)
-    p.add_argument("--out", metavar="FILE.mcap", help="MCAP log of the run")
+    p.add_argument("--out", metavar="FILE.mcap", help="MCAP log of the run (default: a new file under runs/)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out file (replaced when complete)")
+    p.add_argument("--no-log", action="store_true", help="write no MCAP log (benchmarks)")
+    p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT", help="port of --live (loopback)")
+    p.add_argument("--signal-rate", type=float, metavar="HZ", help="signal logging rate (default: the control rate)")
+    p.add_argument("--tf-rate", type=float, metavar="HZ", help="transform logging rate (default: 50 Hz)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
     p.add_argument("--seed", type=int, metavar="N", help="seed (overrides the scenario)")
     p.add_argument("--summary-json", metavar="FILE", help="write the summary figures to FILE as JSON")
@@ -144,6 +255,15 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("params", help="print the resolved parameter set with units and sources")
     scenario_args(p)
     p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
+    p.add_argument("log", metavar="FILE.mcap")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("plot", help="PNG figures of an MCAP log")
+    p.add_argument("log", metavar="FILE.mcap")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("view", help="open MuJoCo's interactive viewer (needs a display)")
     scenario_args(p)

@@ -347,6 +347,20 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
 
 
 @dataclass
+class ControlRecord:
+    """What the controller decided in the current control period, for the logs (zeros without one).
+
+    reference: desired inertial platform [roll, pitch, yaw] [rad] and their rates [rad/s], (6,);
+    feedforward, correction: the programmed and corrective torques of the seven correction motors
+    (platform yaw, pitch, roll, then gyro1 outer, inner, gyro2 outer, inner) [N m], (7,).
+    """
+
+    reference: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    feedforward: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    correction: np.ndarray = field(default_factory=lambda: np.zeros(7))
+
+
+@dataclass
 class Scene:
     """A compiled scene and its operating point."""
 
@@ -354,6 +368,7 @@ class Scene:
     spec: mujoco.MjSpec
     model: mujoco.MjModel
     locked: tuple[str, ...] = field(default_factory=tuple)
+    control: ControlRecord = field(default_factory=ControlRecord)
 
     def has_joint(self, name: str) -> bool:
         return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0

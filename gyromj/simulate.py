@@ -1,8 +1,10 @@
 """The headless run loop.
 
-Every control period ``ctrl_dt`` the loop moves the road followers to the road height under each wheel,
+Every control period ``ctrl_dt`` the loop computes the forward quantities at the current state
+(``mj_forward``: sensors, positions), moves the road followers to the road height under each wheel,
 calls the controller (if any) and the observers, then advances the physics by ``ctrl_dt / timestep``
-steps with ``mj_step(m, d, nstep=k)``: no Python runs per physics step.
+steps with ``mj_step(m, d, nstep=k)``: no Python runs per physics step. (``mj_step`` leaves the sensors
+at the state before its last step, hence the one extra forward pass per control period.)
 """
 
 from __future__ import annotations
@@ -33,12 +35,15 @@ PEAK_ANGLE_JOINTS = (
     "turret_tilt",
 )
 # MuJoCo warnings that mean the state can no longer be trusted.
-FATAL_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADCTRL,
-    mujoco.mjtWarning.mjWARN_INERTIA,
+FATAL_WARNINGS = np.array(
+    [
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADCTRL,
+        mujoco.mjtWarning.mjWARN_INERTIA,
+    ],
+    dtype=int,
 )
 
 
@@ -83,6 +88,7 @@ class RoadDriver:
         self.side = np.array([1.0 if c[1] == "l" else -1.0 for c in CORNERS])
         self.speed = s.vehicle.speed
         self.profile = RoadProfile(s.road, front_axle_x=s.vehicle.wheelbase / 2)
+        self.flat = s.road.profile == "flat"
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
         """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
@@ -90,9 +96,11 @@ class RoadDriver:
         return self.profile.height(self.speed * data.time + x, self.side)
 
     def __call__(self, data: mujoco.MjData) -> None:
-        pos = data.mocap_pos[self.mocap]
-        pos[:, :2] = data.xpos[self.wheels, :2]  # keep each tyre spring vertical
-        pos[:, 2] = self.heights(data)
+        pos = data.xpos[self.wheels]  # keep each tyre spring vertical under its wheel
+        if self.flat:
+            pos[:, 2] = 0.0
+        else:
+            pos[:, 2] = self.profile.height(self.speed * data.time + pos[:, 0], self.side)
         data.mocap_pos[self.mocap] = pos
 
 
@@ -127,16 +135,15 @@ class Peaks:
 def check_physics(model: mujoco.MjModel, data: mujoco.MjData, seen: np.ndarray, t_before: float) -> None:
     """Raise PhysicsError if a fatal MuJoCo warning was raised since the last check, or the state is not
     finite. (MuJoCo resets the state on a bad acceleration, so the warning counter is what tells.)"""
-    for w in FATAL_WARNINGS:
-        count = data.warning[w].number
-        if count > seen[w]:
-            raise PhysicsError(
-                f"physics diverged between t = {t_before:.4f} s and t = {t_before + model.opt.timestep:.4f} s "
-                f"or later in that control period: MuJoCo warning {mujoco.mjtWarning(w).name} "
-                f"(info {data.warning[w].lastinfo})",
-                t_before,
-            )
-    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+    counts = data.warning.number
+    if (counts[FATAL_WARNINGS] > seen[FATAL_WARNINGS]).any():
+        w = int(next(w for w in FATAL_WARNINGS if counts[w] > seen[w]))
+        raise PhysicsError(
+            f"physics diverged in the control period starting at t = {t_before:.4f} s: MuJoCo warning "
+            f"{mujoco.mjtWarning(w).name} (info {data.warning[w].lastinfo})",
+            t_before,
+        )
+    if not np.isfinite(data.qvel).all():
         raise PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
 
 
@@ -188,7 +195,7 @@ def run(
     road = RoadDriver(scene)
     peaks = Peaks(scene, d)
     progress = Progress(duration, scenario.sim.progress)
-    seen = np.array([d.warning[w].number for w in range(len(d.warning))])
+    seen = d.warning.number.copy()
 
     interrupted = False
     wall_start = time.perf_counter()
@@ -196,6 +203,7 @@ def run(
         if stop is not None and stop():
             interrupted = True
             break
+        mujoco.mj_forward(m, d)
         road(d)
         if controller is not None:
             controller(m, d)

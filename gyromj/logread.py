@@ -1,0 +1,152 @@
+"""Reading gyromj's MCAP logs back: a summary (``gyromj info``) and time series (``gyromj plot``).
+
+The reader streams the file linearly (the ``mcap`` package's StreamReader), so it also reads a log that
+was never closed (a killed run: no summary, no index) up to its last complete chunk, and says so.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from gyromj.mcaplog import EPOCH_NS, METADATA_PARAMETERS, METADATA_RUN, METADATA_SUMMARY
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class LogReadError(ValueError):
+    """The file is not an MCAP file, or cannot be read at all."""
+
+
+@dataclass
+class LogInfo:
+    path: Path
+    closed: bool
+    stop_reason: str  # "" when closed, else what ended the read ("truncated" ...)
+    message_counts: Counter = field(default_factory=Counter)
+    schemas: dict[str, str] = field(default_factory=dict)  # topic -> schema name
+    first_ns: int | None = None
+    last_ns: int | None = None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    attachments: dict[str, bytes] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        if self.first_ns is None or self.last_ns is None:
+            return 0.0
+        return (self.last_ns - self.first_ns) / 1e9
+
+
+def _check_magic(path: Path) -> None:
+    if not path.is_file():
+        raise LogReadError(f"{path}: no such file")
+    with path.open("rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise LogReadError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
+
+
+def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo:
+    """Read the whole file linearly; call on_message(topic, log_time_ns, data) for messages on topics."""
+    path = Path(path)
+    _check_magic(path)
+    info = LogInfo(path=path, closed=False, stop_reason="")
+    channels: dict[int, str] = {}
+    schema_names: dict[int, str] = {}
+    saw_footer = saw_data_end = False
+    with path.open("rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schema_names[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                    info.schemas[record.topic] = schema_names.get(record.schema_id, "")
+                elif isinstance(record, Message):
+                    topic = channels.get(record.channel_id, "?")
+                    info.message_counts[topic] += 1
+                    t = record.log_time
+                    info.first_ns = t if info.first_ns is None else min(info.first_ns, t)
+                    info.last_ns = t if info.last_ns is None else max(info.last_ns, t)
+                    if on_message is not None and (topics is None or topic in topics):
+                        on_message(topic, t, record.data)
+                elif isinstance(record, Metadata):
+                    info.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    info.attachments[record.name] = bytes(record.data)
+                elif isinstance(record, DataEnd):
+                    saw_data_end = True
+                elif isinstance(record, Footer):
+                    saw_footer = True
+        except Exception as exc:  # noqa: BLE001 - any decoding failure ends a truncated file the same way
+            info.stop_reason = f"truncated or damaged after the last complete record ({type(exc).__name__})"
+    info.closed = saw_footer and saw_data_end and not info.stop_reason
+    if not info.closed and not info.stop_reason:
+        info.stop_reason = "the file ends without a summary: the writer did not close it"
+    return info
+
+
+def describe(info: LogInfo) -> str:
+    """The text of ``gyromj info``."""
+    run = info.metadata.get(METADATA_RUN, {})
+    lines = [f"file       {info.path}"]
+    lines.append("closed     yes" if info.closed else f"closed     NO: {info.stop_reason}")
+    if info.first_ns is not None:
+        lines.append(
+            f"duration   {info.duration_s:.3f} s (simulated t = {(info.first_ns - EPOCH_NS) / 1e9:.3f} "
+            f"to {(info.last_ns - EPOCH_NS) / 1e9:.3f} s)"
+        )
+    lines.append(f"scenario   {run.get('scenario', '?')}, seed {run.get('seed', '?')}")
+    lines.append(
+        f"versions   gyromj {run.get('gyromj_version', '?')}, MuJoCo {run.get('mujoco_version', '?')}, "
+        f"commit {run.get('git_commit', '?')}"
+    )
+    lines.append(f"messages   {sum(info.message_counts.values())}")
+    for topic in sorted(info.message_counts):
+        lines.append(f"  {topic:<20} {info.message_counts[topic]:>9}  {info.schemas.get(topic, '')}")
+    if info.attachments:
+        lines.append("attached   " + ", ".join(sorted(info.attachments)))
+    summary = info.metadata.get(METADATA_SUMMARY)
+    if summary:
+        shown = {k: json.loads(v) for k, v in summary.items() if k in ("sim_time_s", "wall_time_s", "interrupted")}
+        lines.append("summary    " + ", ".join(f"{k} {v}" for k, v in shown.items()))
+    return "\n".join(lines)
+
+
+def parameters(info: LogInfo) -> dict[str, Any]:
+    return {k: json.loads(v) for k, v in info.metadata.get(METADATA_PARAMETERS, {}).items()}
+
+
+def _flatten(prefix: str, value: Any, out: dict[str, float]) -> None:
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if k != "timestamp":
+                _flatten(f"{prefix}.{k}" if prefix else k, v, out)
+    else:
+        out[prefix] = value
+
+
+def read_series(path: Path, topics: list[str]) -> tuple[LogInfo, dict[str, dict[str, np.ndarray]]]:
+    """Time series of every numeric field: {topic: {"t": sim time [s], "field.sub": values}}."""
+    rows: dict[str, list[tuple[float, dict[str, float]]]] = defaultdict(list)
+
+    def collect(topic: str, t_ns: int, data: bytes) -> None:
+        flat: dict[str, float] = {}
+        _flatten("", json.loads(data), flat)
+        rows[topic].append(((t_ns - EPOCH_NS) / 1e9, flat))
+
+    info = scan(path, set(topics), collect)
+    series: dict[str, dict[str, np.ndarray]] = {}
+    for topic, samples in rows.items():
+        keys = samples[0][1].keys()
+        series[topic] = {"t": np.array([t for t, _ in samples])}
+        for key in keys:
+            series[topic][key] = np.array([row[key] for _, row in samples])
+    return info, series

@@ -1,0 +1,108 @@
+"""PNG figures of a logged run, the ones a reader of the paper looks for (``gyromj plot``).
+
+* ``platform.png``: platform inertial angles and rates (paper Figs. 13-14, 17-18);
+* ``gyros.png``: gyro gimbal angles and rates (Fig. 15);
+* ``correction_moments.png``: correction-motor torques, applied, feedforward and correction (Figs. 16, 20);
+* ``launcher_accelerations.png``: pedestal and turret inertial angular accelerations in pitch and tilt
+  with their standard deviations (Figs. 6-7);
+* ``platform_path.png``: the platform's (yaw, pitch) path against the reference (Fig. 19).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from gyromj.logread import read_series  # noqa: E402
+from gyromj.signals import CORRECTION_MOTORS  # noqa: E402
+
+TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"]
+MRAD = 1e3
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_log(log: Path, out_dir: Path) -> list[Path]:
+    """Draw the figures of one log into out_dir; returns the files written."""
+    info, series = read_series(log, TOPICS)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    missing = [t for t in TOPICS if t not in series]
+    if missing:
+        raise ValueError(f"{log}: no messages on {', '.join(missing)}; is it a gyromj log?")
+    title = f"{info.metadata.get('gyromj.run', {}).get('scenario', log.stem)}" + (
+        "" if info.closed else " (log not closed)"
+    )
+    written = []
+
+    p = series["/platform/state"]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for key, label in (("roll", "φ_p roll"), ("pitch", "ϑ_p pitch"), ("yaw", "ψ_p yaw")):
+        ax[0].plot(p["t"], MRAD * p[key], label=label)
+        ax[1].plot(p["t"], MRAD * p[f"{key}_rate"], label=label)
+    ax[0].set_ylabel("inertial angle [mrad]")
+    ax[1].set_ylabel("inertial rate [mrad/s]")
+    ax[1].set_xlabel("t [s]")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title(f"{title}: platform")
+    written.append(_save(fig, out_dir / "platform.png"))
+
+    g = series["/gyros/state"]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for key in ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"):
+        ax[0].plot(g["t"], MRAD * g[key], label=key)
+        ax[1].plot(g["t"], MRAD * g[f"{key}_rate"], label=key)
+    ax[0].set_ylabel("gimbal angle [mrad]")
+    ax[1].set_ylabel("gimbal rate [mrad/s]")
+    ax[1].set_xlabel("t [s]")
+    ax[0].legend(loc="upper right", fontsize=8)
+    ax[0].set_title(f"{title}: gyroscopes")
+    written.append(_save(fig, out_dir / "gyros.png"))
+
+    m = series["/motors/torque"]
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name in CORRECTION_MOTORS:
+        row = 0 if name.startswith("platform") else 1
+        ax[row].plot(m["t"], m[f"{name}.applied"], label=f"{name} applied")
+        if np.any(m[f"{name}.correction"]):
+            ax[row].plot(m["t"], m[f"{name}.correction"], "--", label=f"{name} correction")
+    ax[0].set_ylabel("platform motors [N m]")
+    ax[1].set_ylabel("gyro torquers [N m]")
+    ax[1].set_xlabel("t [s]")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=7)
+    ax[0].set_title(f"{title}: correction moments")
+    written.append(_save(fig, out_dir / "correction_moments.png"))
+
+    launcher = series["/launcher/state"]
+    fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+    for col, body in enumerate(("pedestal", "turret")):
+        for row, axis in enumerate(("pitch", "tilt")):
+            values = launcher[f"{body}.{axis}_acc"]
+            ax[row, col].plot(launcher["t"], values, lw=0.6)
+            ax[row, col].set_title(f"{body} {axis}: σ = {np.std(values):.3g} rad/s²", fontsize=9)
+            ax[row, col].set_ylabel("angular acceleration [rad/s²]")
+    for a in ax[1]:
+        a.set_xlabel("t [s]")
+    fig.suptitle(f"{title}: launcher inertial angular accelerations")
+    written.append(_save(fig, out_dir / "launcher_accelerations.png"))
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.plot(MRAD * p["reference.yaw"], MRAD * p["reference.pitch"], "k--", label="reference")
+    ax.plot(MRAD * p["yaw"], MRAD * p["pitch"], label="platform")
+    ax.set_xlabel("ψ_p yaw [mrad]")
+    ax.set_ylabel("ϑ_p pitch [mrad]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend()
+    ax.set_title(f"{title}: platform path")
+    written.append(_save(fig, out_dir / "platform_path.png"))
+    return written

@@ -1,0 +1,359 @@
+"""MCAP logs: round trip against the simulation's state, schemas, the transform tree, one clock,
+reproducibility, and the behaviour on Ctrl-C, SIGTERM, SIGKILL, truncated files and bad paths."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jsonschema
+import mujoco
+import numpy as np
+import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.reader import make_reader
+from scipy.spatial.transform import Rotation
+
+import gyromj
+from gyromj.cli import EXIT_BAD_INPUT, main
+from gyromj.logread import scan
+from gyromj.mcaplog import EPOCH_NS, McapLog
+from gyromj.model import build
+
+from helpers import scenario
+
+GYROMJ = str(Path(sys.executable).with_name("gyromj"))
+REPO = Path(__file__).resolve().parents[1]
+
+
+def logged_run(path: Path, *overrides: str, name: str = "bump"):
+    """A short logged run; returns the scene and, per control period, the raw state the log should hold."""
+    s = scenario("duration=0.25", *overrides, name=name)
+    scene = build(s)
+    log = McapLog(scene, path, scenario_source=f"# test\nname = '{name}'\n")
+    m = scene.model
+    states = []
+
+    def record(sc, d):
+        states.append(
+            {
+                "time": d.time,
+                "qpos": d.qpos.copy(),
+                "qvel": d.qvel.copy(),
+                "platform_quat": d.sensor("platform_attitude").data.copy(),
+                "pedestal_angacc": d.sensor("pedestal_angacc").data.copy(),
+                "force": d.actuator_force.copy(),
+                "road": d.mocap_pos[:, 2].copy(),
+            }
+        )
+
+    result = gyromj.run(s, scene=scene, observers=[log, record])
+    log.close(result.summary)
+    return scene, m, states
+
+
+@pytest.fixture(scope="module")
+def bump_log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("log") / "bump.mcap"
+    scene, m, states = logged_run(path)
+    return path, scene, m, states
+
+
+def messages(path: Path):
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        yield from reader.iter_messages(log_time_order=True)
+
+
+def test_round_trip_matches_the_simulation_state(bump_log):
+    path, scene, m, states = bump_log
+    by_time = {EPOCH_NS + round(st["time"] * 1e9): st for st in states}
+    seen = 0
+    for schema, channel, message in messages(path):
+        if schema.encoding != "jsonschema":
+            continue
+        st = by_time[message.log_time]
+        body = json.loads(message.data)
+        q, v = st["qpos"], st["qvel"]
+        if channel.topic == "/platform/state":
+            roll, pitch, yaw = Rotation.from_quat(st["platform_quat"], scalar_first=True).as_euler("ZYX")[::-1]
+            assert body["roll"] == pytest.approx(roll, abs=1e-12)
+            assert body["pitch"] == pytest.approx(pitch, abs=1e-12)
+            assert body["yaw"] == pytest.approx(yaw, abs=1e-12)
+            assert body["gimbal"]["pitch"] == q[m.joint("platform_pitch").qposadr[0]]
+            assert body["gimbal"]["roll_rate"] == v[m.joint("platform_roll").dofadr[0]]
+        elif channel.topic == "/gyros/state":
+            assert body["gyro1_inner"] == q[m.joint("gyro1_inner").qposadr[0]]
+            assert body["gyro2_spin_rate"] == v[m.joint("gyro2_spin").dofadr[0]]
+        elif channel.topic == "/motors/torque":
+            assert body["platform_roll"]["applied"] == st["force"][m.actuator("platform_roll").id]
+            assert body["gyro2_inner"]["feedforward"] == 0.0  # no controller in this run
+        elif channel.topic == "/launcher/state":
+            assert body["pedestal"]["pitch"] == q[m.joint("pedestal_pitch").qposadr[0]]
+            assert body["pedestal"]["pitch_acc"] == st["pedestal_angacc"][1]
+            assert body["missiles"]["missile_3"] == q[m.joint("missile_3_rail").qposadr[0]]
+            assert body["road"]["rl"] == st["road"][m.body("road_rl").mocapid[0]]
+        seen += 1
+    assert seen == 4 * len(states)
+
+
+def _protobuf_class(schema):
+    pool = descriptor_pool.DescriptorPool()
+    files = list(descriptor_pb2.FileDescriptorSet.FromString(schema.data).file)
+    added: set[str] = set()
+    while files:  # dependencies first
+        for fd in list(files):
+            if all(dep in added for dep in fd.dependency):
+                pool.Add(fd)
+                added.add(fd.name)
+                files.remove(fd)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def test_every_message_decodes_against_its_schema_and_keeps_one_clock(bump_log):
+    path = bump_log[0]
+    names = {}
+    for schema, channel, message in messages(path):
+        names[channel.topic] = schema.name
+        assert message.publish_time == message.log_time  # one clock: simulation time
+        assert message.log_time >= EPOCH_NS
+        if schema.encoding == "jsonschema":
+            body = json.loads(message.data)
+            jsonschema.validate(body, json.loads(schema.data))
+            stamp = body["timestamp"]["sec"] * 10**9 + body["timestamp"]["nsec"]
+        else:
+            assert schema.encoding == "protobuf"
+            decoded = _protobuf_class(schema).FromString(message.data)
+            stamps = (
+                [t.timestamp for t in decoded.transforms]
+                if schema.name == "foxglove.FrameTransforms"
+                else [e.timestamp for e in decoded.entities]
+            )
+            assert len({(s.seconds, s.nanos) for s in stamps}) == 1
+            stamp = stamps[0].seconds * 10**9 + stamps[0].nanos
+        assert stamp == message.log_time
+    assert names["/tf"] == "foxglove.FrameTransforms"
+    assert names["/scene"] == "foxglove.SceneUpdate"
+    assert names["/platform/state"] == "gyromj.PlatformState"
+
+
+def test_transform_tree_has_one_root_and_unit_quaternions(bump_log):
+    path, scene, m, _ = bump_log
+    tf_class = scene_entities = None
+    for schema, channel, message in messages(path):
+        if channel.topic == "/tf":
+            tf_class = tf_class or _protobuf_class(schema)
+            decoded = tf_class.FromString(message.data)
+            parents = {}
+            for t in decoded.transforms:
+                assert t.child_frame_id not in parents, "a child with two parents"
+                parents[t.child_frame_id] = t.parent_frame_id
+                q = np.array([t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z])
+                assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-9)
+            roots = set(parents.values()) - set(parents)
+            assert roots == {"world"}
+            for name in ("vehicle", "pedestal", "platform", "gyro1_rotor", "turret_platform", "missile_4", "road"):
+                assert name in parents
+            frames = set(parents) | roots
+        elif channel.topic == "/scene":
+            scene_entities = _protobuf_class(schema).FromString(message.data).entities
+    assert scene_entities, "no geometry"
+    for entity in scene_entities:
+        assert entity.frame_locked
+        assert entity.frame_id in frames
+    chain, frame = [], "gyro1_rotor"
+    while frame != "world":
+        frame = parents[frame]
+        chain.append(frame)
+    assert chain == [
+        "gyro1_inner_frame",
+        "gyro1_outer_frame",
+        "platform",
+        "inner_frame",
+        "outer_frame",
+        "pedestal",
+        "vehicle",
+        "world",
+    ]
+
+
+def test_log_is_reproducible_from_its_attachments_and_metadata(bump_log):
+    path, scene, m, _ = bump_log
+    info = scan(path)
+    assert info.closed
+    compiled = mujoco.MjModel.from_xml_string(info.attachments["scene.xml"].decode())
+    assert (compiled.nv, compiled.nbody, compiled.nu) == (m.nv, m.nbody, m.nu)
+    np.testing.assert_array_equal(compiled.body_mass, m.body_mass)
+    assert "name = 'bump'" in info.attachments["scenario.toml"].decode()
+    run = info.metadata["gyromj.run"]
+    assert run["mujoco_version"] == mujoco.__version__ and run["seed"] == "0"
+    assert {k: json.loads(v) for k, v in info.metadata["gyromj.parameters"].items()} == scene.scenario.flat()
+
+
+def test_every_chunk_spans_at_most_one_simulated_second(tmp_path):
+    path = tmp_path / "long.mcap"
+    logged_run(path, "duration=2.5", "sim.ctrl_dt=0.005", name="rest")
+    with path.open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 3
+    for chunk in chunks:  # flushed at every whole second: a killed run loses at most one second
+        assert chunk.message_end_time - chunk.message_start_time <= 10**9
+
+
+def _start(tmp_path: Path, out: Path, duration: str = "60") -> subprocess.Popen:
+    return subprocess.Popen(
+        [GYROMJ, "run", "rest", "--duration", duration, "--out", str(out), "--set", "sim.ctrl_dt=0.002"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_data(out: Path, proc: subprocess.Popen, seconds: float = 1.2) -> None:
+    """Wait until the log holds more than ``seconds`` of simulated time (at least one flush)."""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        if out.exists() and out.stat().st_size > 0 and scan(out).duration_s > seconds:
+            return
+        time.sleep(0.3)
+    raise AssertionError("no data in the log")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_closes_the_log_and_exits_non_zero(tmp_path, sig):
+    out = tmp_path / "interrupted.mcap"
+    proc = _start(tmp_path, out)
+    _wait_for_data(out, proc)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig
+    assert f"interrupted by {signal.Signals(sig).name}" in err
+    info = scan(out)
+    assert info.closed
+    assert info.duration_s > 1.2
+    assert json.loads(info.metadata["gyromj.summary"]["interrupted"]) is True
+
+
+def test_killed_run_leaves_a_readable_log_that_says_it_was_not_closed(tmp_path):
+    out = tmp_path / "killed.mcap"
+    proc = _start(tmp_path, out)
+    _wait_for_data(out, proc, seconds=2.0)
+    proc.kill()
+    proc.communicate(timeout=30)
+    info = scan(out)
+    assert not info.closed
+    assert info.duration_s >= 2.0 and info.message_counts["/platform/state"] > 0
+    printed = subprocess.run([GYROMJ, "info", str(out)], capture_output=True, text=True)
+    assert printed.returncode == 0 and "closed     NO" in printed.stdout and "Traceback" not in printed.stderr
+
+
+def test_info_and_plot_on_truncated_and_foreign_files(bump_log, tmp_path, capsys):
+    long_log = tmp_path / "long.mcap"
+    logged_run(long_log, "duration=2.5", "sim.ctrl_dt=0.005", name="rest")
+    data = long_log.read_bytes()
+    truncated = tmp_path / "truncated.mcap"
+    truncated.write_bytes(data[: int(len(data) * 0.7)])  # cuts the last chunks
+    assert main(["info", str(truncated)]) == 0
+    assert "closed     NO" in capsys.readouterr().out
+    assert main(["plot", str(truncated), "--out", str(tmp_path / "figs")]) == 0
+    assert len(list((tmp_path / "figs").glob("*.png"))) == 5
+    head_only = tmp_path / "head.mcap"  # cut inside the first chunk: nothing to draw, and it says so
+    head_only.write_bytes(bump_log[0].read_bytes()[:5000])
+    assert main(["plot", str(head_only), "--out", str(tmp_path / "none")]) == EXIT_BAD_INPUT
+    assert "no messages on" in capsys.readouterr().err
+    foreign = tmp_path / "notes.mcap"
+    foreign.write_text("not a log\n")
+    for command in (["info", str(foreign)], ["plot", str(foreign), "--out", str(tmp_path / "x")]):
+        assert main(command) == EXIT_BAD_INPUT
+        assert "not an MCAP file" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "missing.mcap")]) == EXIT_BAD_INPUT
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_plot_draws_the_papers_figures(bump_log, tmp_path, capsys):
+    assert main(["plot", str(bump_log[0]), "--out", str(tmp_path / "figs")]) == 0
+    names = sorted(p.name for p in (tmp_path / "figs").glob("*.png"))
+    assert names == [
+        "correction_moments.png",
+        "gyros.png",
+        "launcher_accelerations.png",
+        "platform.png",
+        "platform_path.png",
+    ]
+    assert all((tmp_path / "figs" / n).stat().st_size > 10_000 for n in names)
+
+
+def test_output_paths_are_checked_and_logs_never_half_overwritten(tmp_path, capsys):
+    args = ["run", "rest", "--duration", "0.05"]
+    assert main([*args, "--out", str(tmp_path / "nope" / "a.mcap")]) == EXIT_BAD_INPUT
+    assert "does not exist" in capsys.readouterr().err
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("x")
+    assert main([*args, "--out", str(not_a_folder / "a.mcap")]) == EXIT_BAD_INPUT
+    assert "not a folder" in capsys.readouterr().err
+    existing = tmp_path / "old.mcap"
+    existing.write_bytes(b"old log")
+    assert main([*args, "--out", str(existing)]) == EXIT_BAD_INPUT
+    assert "--force" in capsys.readouterr().err
+    assert existing.read_bytes() == b"old log"
+    assert main([*args, "--out", str(existing), "--force"]) == 0
+    assert scan(existing).closed
+    assert not (tmp_path / "old.mcap.partial").exists()
+    assert main([*args, "--tf-rate", "30"]) == EXIT_BAD_INPUT
+    assert "--tf-rate must divide" in capsys.readouterr().err
+
+
+def test_default_log_goes_to_a_new_file_under_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "rest", "--duration", "0.05"]) == 0
+    assert main(["run", "rest", "--duration", "0.05"]) == 0
+    logs = sorted((tmp_path / "runs").glob("rest-*.mcap"))
+    assert len(logs) == 2 and all(scan(p).closed for p in logs)
+
+
+def test_live_serves_a_websocket_on_loopback(tmp_path):
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    s = scenario("duration=0.05")
+    scene = build(s)
+    log = McapLog(scene, tmp_path / "live.mcap", scenario_source="", live=True, live_port=port)
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as conn:
+            conn.sendall(
+                b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+                b"Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n"
+            )
+            assert conn.recv(1024).startswith(b"HTTP/1.1 101")
+        gyromj.run(s, scene=scene, observers=[log])
+    finally:
+        log.close()
+    assert scan(tmp_path / "live.mcap").closed
+
+
+def test_layout_plots_only_fields_the_log_has(bump_log):
+    from gyromj.logread import read_series
+
+    layout = json.loads((REPO / "foxglove" / "gyromj-layout.json").read_text())
+    _, series = read_series(bump_log[0], ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"])
+    panels = layout["configById"]
+    assert any(key.startswith("3D!") for key in panels)
+    for key, config in panels.items():
+        for path in config.get("paths", []):
+            topic, _, field = path["value"].partition(".")
+            assert field in series[topic], f"{key}: {path['value']} is not in the log"
+
+
+def test_run_restores_the_signal_handlers():
+    # The run command installs its SIGINT/SIGTERM handlers only while it runs.
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(["run", "rest", "--duration", "0.01", "--no-log"]) == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
