@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -54,21 +55,24 @@ def _check_magic(path: Path) -> None:
 
 
 def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo:
-    """Read the whole file linearly; call on_message(topic, log_time_ns, data) for messages on topics."""
+    """Read the whole file linearly; call on_message(topic, log_time_ns, data, schema) for messages on
+    topics (schema: the mcap Schema record, or None)."""
     path = Path(path)
     _check_magic(path)
     info = LogInfo(path=path, closed=False, stop_reason="")
     channels: dict[int, str] = {}
-    schema_names: dict[int, str] = {}
+    schemas: dict[int, Schema] = {}
+    channel_schema: dict[int, Schema | None] = {}
     saw_footer = saw_data_end = False
     with path.open("rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False, validate_crcs=True).records:
                 if isinstance(record, Schema):
-                    schema_names[record.id] = record.name
+                    schemas[record.id] = record
                 elif isinstance(record, Channel):
                     channels[record.id] = record.topic
-                    info.schemas[record.topic] = schema_names.get(record.schema_id, "")
+                    channel_schema[record.id] = schemas.get(record.schema_id)
+                    info.schemas[record.topic] = getattr(channel_schema[record.id], "name", "")
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id, "?")
                     info.message_counts[topic] += 1
@@ -76,7 +80,7 @@ def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo
                     info.first_ns = t if info.first_ns is None else min(info.first_ns, t)
                     info.last_ns = t if info.last_ns is None else max(info.last_ns, t)
                     if on_message is not None and (topics is None or topic in topics):
-                        on_message(topic, t, record.data)
+                        on_message(topic, t, record.data, channel_schema.get(record.channel_id))
                 elif isinstance(record, Metadata):
                     info.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Attachment):
@@ -124,23 +128,47 @@ def parameters(info: LogInfo) -> dict[str, Any]:
     return {k: json.loads(v) for k, v in info.metadata.get(METADATA_PARAMETERS, {}).items()}
 
 
-def _flatten(prefix: str, value: Any, out: dict[str, float]) -> None:
-    if isinstance(value, dict):
-        for k, v in value.items():
-            if k != "timestamp":
-                _flatten(f"{prefix}.{k}" if prefix else k, v, out)
-    else:
-        out[prefix] = value
+def message_class(schema: Schema):
+    """The protobuf message class of a schema record (its FileDescriptorSet, dependencies first)."""
+    pool = descriptor_pool.DescriptorPool()
+    files = list(descriptor_pb2.FileDescriptorSet.FromString(schema.data).file)
+    added: set[str] = set()
+    while files:
+        ready = [fd for fd in files if all(dep in added for dep in fd.dependency)]
+        if not ready:
+            raise LogReadError(f"schema {schema.name}: unresolved dependencies")
+        for fd in ready:
+            pool.Add(fd)
+            added.add(fd.name)
+            files.remove(fd)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def flatten(message, prefix: str = "", out: dict[str, float] | None = None) -> dict[str, float]:
+    """{dotted field: value} of a decoded protobuf message of doubles (the timestamp left out)."""
+    out = {} if out is None else out
+    for descriptor in message.DESCRIPTOR.fields:
+        if descriptor.name == "timestamp" and not prefix:
+            continue
+        value = getattr(message, descriptor.name)
+        if descriptor.message_type is not None:
+            flatten(value, f"{prefix}{descriptor.name}.", out)
+        else:
+            out[prefix + descriptor.name] = value
+    return out
 
 
 def read_series(path: Path, topics: list[str]) -> tuple[LogInfo, dict[str, dict[str, np.ndarray]]]:
     """Time series of every numeric field: {topic: {"t": sim time [s], "field.sub": values}}."""
     rows: dict[str, list[tuple[float, dict[str, float]]]] = defaultdict(list)
+    classes: dict[int, Any] = {}
 
-    def collect(topic: str, t_ns: int, data: bytes) -> None:
-        flat: dict[str, float] = {}
-        _flatten("", json.loads(data), flat)
-        rows[topic].append(((t_ns - EPOCH_NS) / 1e9, flat))
+    def collect(topic: str, t_ns: int, data: bytes, schema: Schema | None) -> None:
+        if schema is None or schema.encoding != "protobuf":
+            return
+        if schema.id not in classes:
+            classes[schema.id] = message_class(schema)
+        rows[topic].append(((t_ns - EPOCH_NS) / 1e9, flatten(classes[schema.id].FromString(data))))
 
     info = scan(path, set(topics), collect)
     series: dict[str, dict[str, np.ndarray]] = {}

@@ -1,7 +1,8 @@
 """MCAP logs of a run that open well in Foxglove: 3D view of the mechanism, typed signal channels.
 
-Written with foxglove-sdk (zstd chunks, full index and statistics), streamed as the run goes, flushed
-at every whole simulated second so that a killed process loses at most one second. One clock: every
+Written with foxglove-sdk (zstd chunks, full index and statistics), streamed as the run goes by a
+writer thread, the chunk ended every half simulated second so that a killed process loses less than
+one second. One clock: every
 ``log_time``, ``publish_time`` and message ``timestamp`` is ``EPOCH_NS`` plus the simulated time.
 
 Topics:
@@ -11,8 +12,9 @@ Topics:
   missiles, plus ``road`` (the road sliding under the vehicle) and one ``gyroN_rotor_indicator`` per rotor;
 * ``/scene`` (``foxglove.SceneUpdate``): the visible geometry, frame-locked, sent once;
 * ``/platform/state`` (inertial attitude and rate, with ``error``, ``reference`` and ``gimbal``
-  sub-objects), ``/gyros/state``, ``/motors/torque``, ``/launcher/state``: JSON with titled JSON
-  Schemas (``gyromj.PlatformState`` ...), see :mod:`gyromj.signals`.
+  sub-messages), ``/gyros/state``, ``/motors/torque``, ``/launcher/state``: protobuf messages
+  ``gyromj.PlatformState`` ... of doubles (field trees in :mod:`gyromj.signals`, encoded a block at a
+  time by :mod:`gyromj.protolayout`).
 
 Rotor markers: at 2513 rad/s a rotor turns exactly 400 times a second, so sampled at 50, 100, 200 or
 400 Hz its true angle looks frozen. Each rotor's marker therefore sits on an indicator frame turning at
@@ -26,7 +28,9 @@ import json
 import math
 import os
 import platform as host
+import queue
 import subprocess
+import threading
 import time
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -34,19 +38,25 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import orjson
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
 from foxglove import messages as fm
 from gyromj.model import CORNERS, Scene, quiet_empty_prefix
+from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.road import RoadProfile
-from gyromj.signals import TOPIC_SCHEMAS, Signals, json_schema
+from gyromj.signals import TOPICS, Signals
 
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
 INDICATOR_RATIO = 200
 DEFAULT_TF_RATE_HZ = 50.0
+# Chunks end every FLUSH_EVERY_S of simulated time; with the writer's lag (BLOCK_ROWS x QUEUE_BLOCKS
+# samples, 0.25 s at the default 1 kHz), a killed run loses less than one simulated second.
+FLUSH_EVERY_S = 0.5
+BLOCK_ROWS = 50
+BLOCK_TF = 50
+QUEUE_BLOCKS = 4
 METADATA_RUN = "gyromj.run"
 METADATA_PARAMETERS = "gyromj.parameters"
 METADATA_SUMMARY = "gyromj.summary"
@@ -60,10 +70,6 @@ class LogPathError(ValueError):
 
 def sim_ns(t: float) -> int:
     return EPOCH_NS + int(round(t * 1e9))
-
-
-def _stamp(t_ns: int) -> dict[str, int]:
-    return {"sec": t_ns // 10**9, "nsec": t_ns % 10**9}
 
 
 def _timestamp(t_ns: int) -> fm.Timestamp:
@@ -148,23 +154,27 @@ class TransformTree:
                 )
             )
 
-    def frames(self, d: mujoco.MjData) -> list[tuple[str, str, list[float], list[float]]]:
-        """(parent, child, translation, quaternion [w, x, y, z]) for every frame."""
-        xpos, xquat = d.xpos, d.xquat
+    def snapshot(self, d: mujoco.MjData) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, list[float]]:
+        """The raw values the transforms need, copied (cheap; the poses are computed later)."""
+        return (d.time, d.xpos.copy(), d.xquat.copy(), d.xmat.copy(), [float(d.qpos[a]) for _, _, a, _ in self.rotors])
+
+    def frames(self, snap) -> list[tuple[str, str, list[float], list[float]]]:
+        """(parent, child, translation, quaternion [w, x, y, z]) for every frame of a snapshot."""
+        t, xpos, xquat, xmat, spin = snap
         pq = xquat[self.parents].copy()
         pq[:, 1:] *= -1  # conjugate = inverse for unit quaternions
         rel_q = _quat_mul(pq, xquat[self.children]).tolist()
         delta = xpos[self.children] - xpos[self.parents]
-        rel_p = np.einsum("nji,nj->ni", d.xmat[self.parents].reshape(-1, 3, 3), delta).tolist()
+        rel_p = np.einsum("nji,nj->ni", xmat[self.parents].reshape(-1, 3, 3), delta).tolist()
         out = [(self.names[p], self.names[c], rel_p[k], rel_q[k]) for k, (p, c) in enumerate(self.pairs)]
-        for name, parent, qadr, axis in self.rotors:
-            half = 0.5 * float(d.qpos[qadr]) / INDICATOR_RATIO
+        for (name, parent, _, axis), angle in zip(self.rotors, spin):
+            half = 0.5 * angle / INDICATOR_RATIO
             c, s = math.cos(half), math.sin(half)
             out.append((parent, name, [0.0, 0.0, 0.0], [c, s * axis[0], s * axis[1], s * axis[2]]))
-        out.append(("world", "road", [-self.speed * d.time, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]))
+        out.append(("world", "road", [-self.speed * t, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]))
         return out
 
-    def message(self, d: mujoco.MjData, t_ns: int) -> fm.FrameTransforms:
+    def message(self, snap, t_ns: int) -> fm.FrameTransforms:
         stamp = _timestamp(t_ns)
         return fm.FrameTransforms(
             transforms=[
@@ -175,7 +185,7 @@ class TransformTree:
                     translation=fm.Vector3(x=p[0], y=p[1], z=p[2]),
                     rotation=fm.Quaternion(w=q[0], x=q[1], y=q[2], z=q[3]),
                 )
-                for parent, child, p, q in self.frames(d)
+                for parent, child, p, q in self.frames(snap)
             ]
         )
 
@@ -315,22 +325,33 @@ class McapLog:
         self.tree = TransformTree(scene)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         self.scene_channel = SceneUpdateChannel("/scene", context=self.context)
-        data = scene.make_data()
-        example = self.signals.sample(data)
+        self.layouts = {topic: MessageLayout(name, tree) for topic, (name, tree) in TOPICS.items()}
+        schema_data = file_descriptor_set(list(self.layouts.values()))
         self.channels = {
             topic: foxglove.Channel(
                 topic,
-                schema=json_schema(TOPIC_SCHEMAS[topic], {"timestamp": {"sec": 0, "nsec": 0}, **body}),
+                schema=foxglove.Schema(name=layout.full_name, encoding="protobuf", data=schema_data),
+                message_encoding="protobuf",
                 context=self.context,
             )
-            for topic, body in example.items()
+            for topic, layout in self.layouts.items()
         }
         self.count = 0
-        self.next_flush = 1.0
+        self.next_flush = FLUSH_EVERY_S
         self.last_time = 0.0
         self.closed = False
         self._write_header(scenario_source)
         self.scene_channel.log(scene_update(scene, sim_ns(0.0)), log_time=sim_ns(0.0))
+        # The run loop only copies raw values (Signals.gather, TransformTree.snapshot); a writer thread
+        # encodes and writes them while MuJoCo steps (mj_step releases the GIL), in blocks of BLOCK_ROWS
+        # samples with at most QUEUE_BLOCKS waiting: the log lags the simulation by at most ~0.25 s.
+        self.rows = np.empty((BLOCK_ROWS, self.signals.width))
+        self.filled = 0
+        self.tf_snaps: list = []
+        self.failure: BaseException | None = None
+        self.queue: queue.Queue = queue.Queue(maxsize=QUEUE_BLOCKS)
+        self.thread = threading.Thread(target=self._write_blocks, name="gyromj-mcap-writer", daemon=True)
+        self.thread.start()
 
     def _write_header(self, scenario_source: str) -> None:
         s = self.scene.scenario
@@ -367,25 +388,64 @@ class McapLog:
         )
 
     def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
-        t = d.time
-        t_ns = sim_ns(t)
-        if t >= self.next_flush - 1e-9:  # end the chunk at every whole second: a kill loses at most one
-            self.writer.flush()
-            self.next_flush = math.floor(t + 1e-9) + 1.0
+        """Observer: copy this control period's raw values; the writer thread encodes and writes them."""
         if self.count % self.signal_every == 0:
-            stamp = _stamp(t_ns)
-            for topic, body in self.signals.sample(d).items():
-                body["timestamp"] = stamp
-                self.channels[topic].log(orjson.dumps(body), log_time=t_ns)
+            self.signals.gather(d, self.rows[self.filled])
+            self.filled += 1
         if self.count % self.tf_every == 0:
-            self.tf.log(self.tree.message(d, t_ns), log_time=t_ns)
+            self.tf_snaps.append(self.tree.snapshot(d))
         self.count += 1
-        self.last_time = t
+        self.last_time = d.time
+        if self.filled == len(self.rows) or len(self.tf_snaps) >= BLOCK_TF:
+            self._hand_over()
+
+    def _hand_over(self) -> None:
+        if self.failure is not None:
+            raise RuntimeError(f"MCAP writer failed: {self.failure!r}") from self.failure
+        self.queue.put((self.rows[: self.filled].copy(), self.tf_snaps))  # blocks when the writer lags
+        self.filled = 0
+        self.tf_snaps = []
+
+    def _write_blocks(self) -> None:
+        """The writer thread: encode and write blocks in time order, ending a chunk every FLUSH_EVERY_S."""
+        try:
+            while (block := self.queue.get()) is not None:
+                rows, snaps = block
+                payloads = {}
+                if len(rows):
+                    columns = self.signals.columns(rows)
+                    for topic, layout in self.layouts.items():
+                        fields = columns[topic]
+                        values = np.column_stack([fields[name] for name in layout.fields])
+                        payloads[topic] = layout.encode(values)
+                events = [(t, 0, i) for i, t in enumerate(rows[:, 0].tolist())]
+                events += [(snap[0], 1, snap) for snap in snaps]
+                events.sort(key=lambda e: (e[0], e[1]))
+                for t, kind, item in events:
+                    if t >= self.next_flush - 1e-9:  # end the chunk: bounds what a killed run loses
+                        self.writer.flush()
+                        self.next_flush = (math.floor((t + 1e-9) / FLUSH_EVERY_S) + 1) * FLUSH_EVERY_S
+                    t_ns = sim_ns(t)
+                    if kind == 0:
+                        stamp = timestamp_field(t_ns)
+                        for topic, channel in self.channels.items():
+                            channel.log(stamp + payloads[topic][item].tobytes(), log_time=t_ns)
+                    else:
+                        self.tf.log(self.tree.message(item, t_ns), log_time=t_ns)
+                    time.sleep(0)  # hand the GIL back: the simulation thread never waits on a whole block
+        except BaseException as exc:  # reported to the run loop at its next hand-over, or at close
+            self.failure = exc
+            while self.queue.get() is not None:  # keep draining so that the run loop never blocks
+                pass
 
     def close(self, summary: dict[str, Any] | None = None) -> None:
         if self.closed:
             return
         self.closed = True
+        if self.filled or self.tf_snaps:
+            self.queue.put((self.rows[: self.filled].copy(), self.tf_snaps))
+        self.queue.put(None)
+        self.thread.join()
         if summary is not None:
             self.writer.write_metadata(METADATA_SUMMARY, {k: json.dumps(v) for k, v in summary.items()})
         self.writer.close()
@@ -393,6 +453,8 @@ class McapLog:
             self.server.stop()
         if self.writing != self.path:
             os.replace(self.writing, self.path)
+        if self.failure is not None:
+            raise RuntimeError(f"MCAP writer failed: {self.failure!r}") from self.failure
 
 
 __all__ = ["McapLog", "LogPathError", "default_log_path", "check_output_path", "EPOCH_NS", "sim_ns", "CORNERS"]

@@ -1,8 +1,8 @@
 """The signals a control engineer plots, read from the scene's sensors and state once per sample.
 
-One :class:`Signals` per scene resolves every address once; :meth:`Signals.sample` returns a dict of
-topic -> message body (plain floats), the same dicts the MCAP log writes and the tests read back.
-Angles in rad, rates in rad/s, accelerations in rad/s^2, torques in N m, lengths in m.
+The field trees below define each topic's message (``gyromj.PlatformState`` ...); one
+:class:`Signals` per scene resolves every address once. Angles in rad, rates in rad/s, accelerations
+in rad/s^2, torques in N m, lengths in m.
 
 Inertial angles are Euler angles (roll about x, pitch about y, yaw about z, z-y-x order) of the body's
 attitude in the world frame, which travels with the vehicle at V_p (see gyromj.road). Inertial angular
@@ -11,13 +11,17 @@ accelerations are world-frame components: pitch about y, tilt about x.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
 import numpy as np
 
 from gyromj.model import CORNERS, GYRO_GIMBALS, MISSILES, PLATFORM_JOINTS, SPIN_JOINTS, Scene
+
+LAUNCHER_JOINTS = (
+    "vehicle_heave", "vehicle_pitch", "vehicle_roll", "pedestal_z", "pedestal_pitch", "pedestal_tilt",
+    "turret_z", "turret_pitch", "turret_tilt",
+)  # fmt: skip
 
 # The seven correction motors (paper: M_kp1..3 and the gyro torquers M_kg), in this order everywhere.
 CORRECTION_MOTORS = (*PLATFORM_JOINTS, *GYRO_GIMBALS)
@@ -32,18 +36,45 @@ def quat_to_euler(quat: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=1)
 
 
-def _euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """quat_to_euler for one quaternion in plain floats (cheaper than numpy at this size)."""
-    sin_pitch = min(1.0, max(-1.0, 2 * (w * y - z * x)))
-    return (
-        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-        math.asin(sin_pitch),
-        math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
-    )
+D = None  # a double field in the trees below
+
+PLATFORM_STATE: dict[str, Any] = {
+    "roll": D, "pitch": D, "yaw": D, "roll_rate": D, "pitch_rate": D, "yaw_rate": D,
+    "error": {"roll": D, "pitch": D, "yaw": D, "norm": D},
+    "reference": {"roll": D, "pitch": D, "yaw": D, "roll_rate": D, "pitch_rate": D, "yaw_rate": D},
+    "gimbal": {"yaw": D, "pitch": D, "roll": D, "yaw_rate": D, "pitch_rate": D, "roll_rate": D},
+}  # fmt: skip
+GYRO_STATE: dict[str, Any] = {
+    **{name: D for name in GYRO_GIMBALS},
+    **{f"{name}_rate": D for name in GYRO_GIMBALS},
+    "gyro1_spin_rate": D, "gyro2_spin_rate": D, "gyro1_spin_torque": D, "gyro2_spin_torque": D,
+}  # fmt: skip
+MOTOR_TORQUES: dict[str, Any] = {
+    name: {"command": D, "applied": D, "feedforward": D, "correction": D} for name in CORRECTION_MOTORS
+}
+_BODY = {"z": D, "pitch": D, "tilt": D, "inertial_pitch": D, "inertial_tilt": D, "pitch_acc": D, "tilt_acc": D}
+LAUNCHER_STATE: dict[str, Any] = {
+    "vehicle": {"heave": D, "pitch": D, "roll": D, "inertial_pitch": D, "inertial_roll": D},
+    "pedestal": dict(_BODY),
+    "turret": dict(_BODY),
+    "missiles": {name: D for name in MISSILES},
+    "road": {c: D for c in CORNERS},
+}
+# topic: (message name, field tree)
+TOPICS: dict[str, tuple[str, dict[str, Any]]] = {
+    "/platform/state": ("PlatformState", PLATFORM_STATE),
+    "/gyros/state": ("GyroState", GYRO_STATE),
+    "/motors/torque": ("MotorTorques", MOTOR_TORQUES),
+    "/launcher/state": ("LauncherState", LAUNCHER_STATE),
+}
 
 
 class Signals:
-    """Resolved addresses of every logged signal of a scene."""
+    """Resolved addresses of every logged signal of a scene.
+
+    ``gather`` copies the raw arrays of one control period into a row (cheap, in the run loop);
+    ``columns`` turns a block of rows into every topic's fields at once (vectorised, in the writer).
+    """
 
     def __init__(self, scene: Scene):
         m = scene.model
@@ -53,155 +84,131 @@ class Signals:
             s = m.sensor(name)
             return list(range(int(s.adr[0]), int(s.adr[0] + s.dim[0])))
 
-        def qadr(name: str) -> int:
-            return int(m.joint(name).qposadr[0])
-
-        def vadr(name: str) -> int:
-            return int(m.joint(name).dofadr[0])
-
-        launcher = ("vehicle_heave", "vehicle_pitch", "vehicle_roll", "pedestal_z", "pedestal_pitch", "pedestal_tilt")
-        launcher += ("turret_z", "turret_pitch", "turret_tilt")
-        # One gather per array per sample; the layout of each gathered list is fixed here.
-        self.q_index = np.array(
-            [qadr(j) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *launcher, *(f"{n}_rail" for n in MISSILES))]
-        )
-        self.v_index = np.array([vadr(j) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *SPIN_JOINTS)])
-        self.sensor_index = np.array(
-            sensor("platform_attitude")
-            + sensor("vehicle_attitude")
-            + sensor("pedestal_attitude")
-            + sensor("turret_attitude")
-            + sensor("platform_imu_gyro")
-            + sensor("pedestal_angacc")
-            + sensor("turret_angacc")
-        )
-        self.platform_attitude_index = np.array(sensor("platform_attitude"))
-        self.road_mocap = np.array([m.body(f"road_{c}").mocapid[0] for c in CORNERS])
-        self.motor_ids = np.array([m.actuator(name).id for name in CORRECTION_MOTORS])
-        self.force_index = np.array([*self.motor_ids, *(m.actuator(name).id for name in SPIN_JOINTS)])
-
-    def platform_attitude(self, d: mujoco.MjData) -> tuple[float, float, float]:
-        """Inertial (roll, pitch, yaw) of the platform, rad."""
-        return _euler(*d.sensordata[self.platform_attitude_index].tolist())
-
-    def sample(self, d: mujoco.MjData) -> dict[str, dict[str, Any]]:
-        """Every topic's message body at the current state (call after mj_forward)."""
-        q = d.qpos[self.q_index].tolist()
-        v = d.qvel[self.v_index].tolist()
-        sd = d.sensordata[self.sensor_index].tolist()
-        force = d.actuator_force[self.force_index].tolist()
-        command = d.ctrl[self.motor_ids].tolist()
-        road = d.mocap_pos[self.road_mocap, 2].tolist()
-        control = self.scene.control
-        ref = control.reference.tolist()
-        ff = control.feedforward.tolist()
-        corr = control.correction.tolist()
-
-        att = _euler(*sd[0:4])
-        euler = {"vehicle": _euler(*sd[4:8]), "pedestal": _euler(*sd[8:12]), "turret": _euler(*sd[12:16])}
-        rate = sd[16:19]
-        angacc = {"pedestal": sd[19:22], "turret": sd[22:25]}
-        err = (att[0] - ref[0], att[1] - ref[1], att[2] - ref[2])
-
-        vehicle = {
-            "heave": q[7],
-            "pitch": q[8],
-            "roll": q[9],
-            "inertial_pitch": euler["vehicle"][1],
-            "inertial_roll": euler["vehicle"][0],
+        self.q = {j: int(m.joint(j).qposadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *LAUNCHER_JOINTS)}
+        self.q.update({n: int(m.joint(f"{n}_rail").qposadr[0]) for n in MISSILES})
+        self.v = {j: int(m.joint(j).dofadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *SPIN_JOINTS)}
+        self.sensor = {
+            name: sensor(name)
+            for name in (
+                "platform_attitude",
+                "vehicle_attitude",
+                "pedestal_attitude",
+                "turret_attitude",
+                "platform_imu_gyro",
+                "pedestal_angacc",
+                "turret_angacc",
+            )
         }
-        launcher: dict[str, Any] = {"vehicle": vehicle}
-        for k, body in ((10, "pedestal"), (13, "turret")):
-            launcher[body] = {
-                "z": q[k],
-                "pitch": q[k + 1],
-                "tilt": q[k + 2],
-                "inertial_pitch": euler[body][1],
-                "inertial_tilt": euler[body][0],
-                "pitch_acc": angacc[body][1],
-                "tilt_acc": angacc[body][0],
-            }
-        launcher["missiles"] = dict(zip(MISSILES, q[16:20]))
-        launcher["road"] = dict(zip(CORNERS, road))
+        self.actuator = {name: m.actuator(name).id for name in (*CORRECTION_MOTORS, *SPIN_JOINTS)}
+        self.road = {c: int(m.body(f"road_{c}").mocapid[0]) for c in CORNERS}
+        # The row layout of gather(): time, then whole arrays in this order.
+        sizes = {
+            "qpos": m.nq,
+            "qvel": m.nv,
+            "sensordata": m.nsensordata,
+            "force": m.nu,
+            "ctrl": m.nu,
+            "mocap_z": m.nmocap,
+            "reference": 6,
+            "feedforward": len(CORRECTION_MOTORS),
+            "correction": len(CORRECTION_MOTORS),
+        }
+        self.slices: dict[str, slice] = {}
+        start = 1
+        for key, n in sizes.items():
+            self.slices[key] = slice(start, start + n)
+            start += n
+        self.width = start
+
+    def platform_attitude(self, d: mujoco.MjData) -> np.ndarray:
+        """Inertial [roll, pitch, yaw] of the platform, rad."""
+        return quat_to_euler(d.sensordata[self.sensor["platform_attitude"]][None, :])[0]
+
+    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
+        """Copy the raw arrays of the current state into row, (width,)."""
+        sl = self.slices
+        control = self.scene.control
+        row[0] = d.time
+        row[sl["qpos"]] = d.qpos
+        row[sl["qvel"]] = d.qvel
+        row[sl["sensordata"]] = d.sensordata
+        row[sl["force"]] = d.actuator_force
+        row[sl["ctrl"]] = d.ctrl
+        row[sl["mocap_z"]] = d.mocap_pos[:, 2]
+        row[sl["reference"]] = control.reference
+        row[sl["feedforward"]] = control.feedforward
+        row[sl["correction"]] = control.correction
+
+    def columns(self, rows: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+        """Every topic's fields for a block of gathered rows (B, width): {topic: {dotted field: (B,)}}."""
+        sl = self.slices
+        qpos, qvel = rows[:, sl["qpos"]], rows[:, sl["qvel"]]
+        sd, force, ctrl = rows[:, sl["sensordata"]], rows[:, sl["force"]], rows[:, sl["ctrl"]]
+        ref, ff, corr = rows[:, sl["reference"]], rows[:, sl["feedforward"]], rows[:, sl["correction"]]
+        mocap_z = rows[:, sl["mocap_z"]]
+
+        def q(j):
+            return qpos[:, self.q[j]]
+
+        def v(j):
+            return qvel[:, self.v[j]]
+
+        euler = {
+            b: quat_to_euler(sd[:, self.sensor[f"{b}_attitude"]]) for b in ("platform", "vehicle", "pedestal", "turret")
+        }
+        att = euler["platform"]
+        rate = sd[:, self.sensor["platform_imu_gyro"]]
+        err = att - ref[:, :3]
+        platform = {
+            "roll": att[:, 0], "pitch": att[:, 1], "yaw": att[:, 2],
+            "roll_rate": rate[:, 0], "pitch_rate": rate[:, 1], "yaw_rate": rate[:, 2],
+            "error.roll": err[:, 0], "error.pitch": err[:, 1], "error.yaw": err[:, 2],
+            "error.norm": np.sqrt((err**2).sum(axis=1)),
+            **{f"reference.{k}": ref[:, i] for i, k in enumerate(PLATFORM_STATE["reference"])},
+            "gimbal.yaw": q("platform_yaw"), "gimbal.pitch": q("platform_pitch"), "gimbal.roll": q("platform_roll"),
+            "gimbal.yaw_rate": v("platform_yaw"), "gimbal.pitch_rate": v("platform_pitch"),
+            "gimbal.roll_rate": v("platform_roll"),
+        }  # fmt: skip
+        gyros = {name: q(name) for name in GYRO_GIMBALS}
+        gyros.update({f"{name}_rate": v(name) for name in GYRO_GIMBALS})
+        for i, name in enumerate(SPIN_JOINTS, start=1):
+            gyros[f"gyro{i}_spin_rate"] = v(name)
+            gyros[f"gyro{i}_spin_torque"] = force[:, self.actuator[name]]
+        motors = {}
+        for i, name in enumerate(CORRECTION_MOTORS):
+            a = self.actuator[name]
+            motors[f"{name}.command"] = ctrl[:, a]
+            motors[f"{name}.applied"] = force[:, a]
+            motors[f"{name}.feedforward"] = ff[:, i]
+            motors[f"{name}.correction"] = corr[:, i]
+        launcher = {
+            "vehicle.heave": q("vehicle_heave"), "vehicle.pitch": q("vehicle_pitch"), "vehicle.roll": q("vehicle_roll"),
+            "vehicle.inertial_pitch": euler["vehicle"][:, 1], "vehicle.inertial_roll": euler["vehicle"][:, 0],
+        }  # fmt: skip
+        for body in ("pedestal", "turret"):
+            acc = sd[:, self.sensor[f"{body}_angacc"]]
+            launcher.update(
+                {
+                    f"{body}.z": q(f"{body}_z"),
+                    f"{body}.pitch": q(f"{body}_pitch"),
+                    f"{body}.tilt": q(f"{body}_tilt"),
+                    f"{body}.inertial_pitch": euler[body][:, 1],
+                    f"{body}.inertial_tilt": euler[body][:, 0],
+                    f"{body}.pitch_acc": acc[:, 1],
+                    f"{body}.tilt_acc": acc[:, 0],
+                }
+            )
+        launcher.update({f"missiles.{n}": q(n) for n in MISSILES})
+        launcher.update({f"road.{c}": mocap_z[:, self.road[c]] for c in CORNERS})
         return {
-            "/platform/state": {
-                "roll": att[0],
-                "pitch": att[1],
-                "yaw": att[2],
-                "roll_rate": rate[0],
-                "pitch_rate": rate[1],
-                "yaw_rate": rate[2],
-                "error": {
-                    "roll": err[0],
-                    "pitch": err[1],
-                    "yaw": err[2],
-                    "norm": math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2),
-                },
-                "reference": {
-                    "roll": ref[0],
-                    "pitch": ref[1],
-                    "yaw": ref[2],
-                    "roll_rate": ref[3],
-                    "pitch_rate": ref[4],
-                    "yaw_rate": ref[5],
-                },
-                "gimbal": {
-                    "yaw": q[0],
-                    "pitch": q[1],
-                    "roll": q[2],
-                    "yaw_rate": v[0],
-                    "pitch_rate": v[1],
-                    "roll_rate": v[2],
-                },
-            },
-            "/gyros/state": {
-                "gyro1_outer": q[3],
-                "gyro1_inner": q[4],
-                "gyro2_outer": q[5],
-                "gyro2_inner": q[6],
-                "gyro1_outer_rate": v[3],
-                "gyro1_inner_rate": v[4],
-                "gyro2_outer_rate": v[5],
-                "gyro2_inner_rate": v[6],
-                "gyro1_spin_rate": v[7],
-                "gyro2_spin_rate": v[8],
-                "gyro1_spin_torque": force[7],
-                "gyro2_spin_torque": force[8],
-            },
-            "/motors/torque": {
-                name: {"command": command[i], "applied": force[i], "feedforward": ff[i], "correction": corr[i]}
-                for i, name in enumerate(CORRECTION_MOTORS)
-            },
+            "/platform/state": platform,
+            "/gyros/state": gyros,
+            "/motors/torque": motors,
             "/launcher/state": launcher,
         }
 
-
-def json_schema(title: str, example: dict[str, Any]) -> dict[str, Any]:
-    """A JSON Schema (with a title, so Foxglove names the schema) for a message shaped like example."""
-
-    def node(value: Any) -> dict[str, Any]:
-        if isinstance(value, dict):
-            return {
-                "type": "object",
-                "properties": {k: node(v) for k, v in value.items()},
-                "required": list(value),
-                "additionalProperties": False,
-            }
-        if isinstance(value, bool):
-            return {"type": "boolean"}
-        if isinstance(value, int):
-            return {"type": "integer"}
-        return {"type": "number"}
-
-    schema = node(example)
-    schema["title"] = title
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    return schema
-
-
-TOPIC_SCHEMAS = {
-    "/platform/state": "gyromj.PlatformState",
-    "/gyros/state": "gyromj.GyroState",
-    "/motors/torque": "gyromj.MotorTorques",
-    "/launcher/state": "gyromj.LauncherState",
-}
+    def sample(self, d: mujoco.MjData) -> dict[str, dict[str, float]]:
+        """Every topic's fields at the current state, {topic: {dotted field: value}} (after mj_forward)."""
+        row = np.empty((1, self.width))
+        self.gather(d, row[0])
+        return {topic: {k: float(v[0]) for k, v in fields.items()} for topic, fields in self.columns(row).items()}

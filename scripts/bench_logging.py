@@ -1,11 +1,11 @@
 """Wall time of a run with and without MCAP logging, side by side in one process.
 
-    .venv/bin/python scripts/bench_logging.py [--scenario bump] [--duration 3] [--repeats 3]
+    .venv/bin/python scripts/bench_logging.py [--scenario bump] [--duration 3] [--pairs 9]
 
-Alternates the two cases (so that load on a shared machine hits both alike) and prints, for each,
-the best and the median wall time, and the logging overhead at the default rates (signals at the
-control rate, transforms at 50 Hz) from the best times: on a shared virtual machine the spread between
-identical runs reaches 30 %, and the best of several runs is the stable estimate of the work done.
+Runs the two cases in adjacent pairs (logged, bare), so that the load of a shared machine hits both
+alike, and prints: the best and median wall time of each; the median of the pairs' ratios; and where
+the logging work goes: the observer's share of the simulation thread (copying raw values) and the CPU
+time of the writer thread (encoding, compression, writing), which runs beside MuJoCo's stepping.
 """
 
 from __future__ import annotations
@@ -22,45 +22,66 @@ from gyromj.mcaplog import McapLog
 from gyromj.model import build
 
 
-def timed_run(s: gyromj.Scenario, log_path: Path | None) -> tuple[float, float]:
-    """(wall, CPU) seconds of one run; CPU time counts this process's threads only."""
+class TimedLog(McapLog):
+    """McapLog that also counts its own cost on the simulation thread and in its writer thread."""
+
+    observer_s = 0.0
+    writer_cpu_s = 0.0
+
+    def __call__(self, scene, d):
+        start = time.perf_counter()
+        super().__call__(scene, d)
+        self.observer_s += time.perf_counter() - start
+
+    def _write_blocks(self):
+        start = time.thread_time()
+        super()._write_blocks()
+        self.writer_cpu_s = time.thread_time() - start
+
+
+def timed_run(s: gyromj.Scenario, log_path: Path | None) -> tuple[float, TimedLog | None]:
     scene = build(s)
-    log = McapLog(scene, log_path, scenario_source="", force=True) if log_path else None
-    start, cpu = time.perf_counter(), time.process_time()
+    log = TimedLog(scene, log_path, scenario_source="", force=True) if log_path else None
+    start = time.perf_counter()
     gyromj.run(s, scene=scene, observers=[log] if log else [])
     if log:
         log.close()
-    return time.perf_counter() - start, time.process_time() - cpu
+    return time.perf_counter() - start, log
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="bump")
     parser.add_argument("--duration", type=float, default=3.0)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--pairs", type=int, default=9)
     args = parser.parse_args()
     s = gyromj.load_scenario(args.scenario, [f"duration={args.duration!r}", "sim.progress=false"])
-    bare, logged = [], []
+    bare, logged, ratios, observer, writer = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.mcap"
-        timed_run(s, None)  # warm-up
-        for _ in range(args.repeats):
-            bare.append(timed_run(s, None))
-            logged.append(timed_run(s, out))
+        timed_run(s, out)  # warm-up
+        for _ in range(args.pairs):
+            wall, log = timed_run(s, out)
+            logged.append(wall)
+            observer.append(log.observer_s / wall)
+            writer.append(log.writer_cpu_s / wall)
+            bare.append(timed_run(s, None)[0])
+            ratios.append(logged[-1] / bare[-1])
         size = out.stat().st_size
-    print(f"scenario {args.scenario}, {args.duration:g} s simulated, {args.repeats} repeats each")
+    print(f"scenario {args.scenario}, {args.duration:g} s simulated, {args.pairs} pairs")
     for label, runs in (("without logging", bare), ("with logging", logged)):
-        wall = [w for w, _ in runs]
-        cpu = [c for _, c in runs]
         print(
-            f"  {label:<16} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s "
-            f"({args.duration / min(wall):.2f}x real time); CPU best {min(cpu):.3f} s"
+            f"  {label:<16} wall best {min(runs):.3f} s, median {statistics.median(runs):.3f} s "
+            f"({args.duration / min(runs):.2f}x real time at best)"
         )
-    print(f"  log file {size / 1e6:.2f} MB")
-    wall_ratio = min(w for w, _ in logged) / min(w for w, _ in bare)
-    cpu_ratio = min(c for _, c in logged) / min(c for _, c in bare)
+    print(f"  log file {size / 1e6:.2f} MB ({size / args.duration / 1e6:.2f} MB per simulated second)")
     print(
-        f"  logging overhead (best to best): wall {100 * (wall_ratio - 1):+.1f} %, CPU {100 * (cpu_ratio - 1):+.1f} %"
+        f"  logging overhead: median of pair ratios {100 * (statistics.median(ratios) - 1):+.1f} %, "
+        f"best to best {100 * (min(logged) / min(bare) - 1):+.1f} %"
+    )
+    print(
+        f"  where it goes: observer {100 * statistics.median(observer):.1f} % of the simulation thread; "
+        f"writer thread {100 * statistics.median(writer):.1f} % of one core"
     )
     return 0
 

@@ -11,18 +11,17 @@ import sys
 import time
 from pathlib import Path
 
-import jsonschema
 import mujoco
 import numpy as np
 import pytest
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.json_format import MessageToDict
 from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
 import gyromj
 from gyromj.cli import EXIT_BAD_INPUT, main
-from gyromj.logread import scan
-from gyromj.mcaplog import EPOCH_NS, McapLog
+from gyromj.logread import message_class, scan
+from gyromj.mcaplog import EPOCH_NS, FLUSH_EVERY_S, McapLog
 from gyromj.model import build
 
 from helpers import scenario
@@ -74,11 +73,15 @@ def test_round_trip_matches_the_simulation_state(bump_log):
     path, scene, m, states = bump_log
     by_time = {EPOCH_NS + round(st["time"] * 1e9): st for st in states}
     seen = 0
+    classes = {}
     for schema, channel, message in messages(path):
-        if schema.encoding != "jsonschema":
+        if not schema.name.startswith("gyromj."):
             continue
         st = by_time[message.log_time]
-        body = json.loads(message.data)
+        cls = classes.setdefault(schema.id, message_class(schema))
+        body = MessageToDict(
+            cls.FromString(message.data), preserving_proto_field_name=True, always_print_fields_with_no_presence=True
+        )
         q, v = st["qpos"], st["qvel"]
         if channel.topic == "/platform/state":
             roll, pitch, yaw = Rotation.from_quat(st["platform_quat"], scalar_first=True).as_euler("ZYX")[::-1]
@@ -102,19 +105,6 @@ def test_round_trip_matches_the_simulation_state(bump_log):
     assert seen == 4 * len(states)
 
 
-def _protobuf_class(schema):
-    pool = descriptor_pool.DescriptorPool()
-    files = list(descriptor_pb2.FileDescriptorSet.FromString(schema.data).file)
-    added: set[str] = set()
-    while files:  # dependencies first
-        for fd in list(files):
-            if all(dep in added for dep in fd.dependency):
-                pool.Add(fd)
-                added.add(fd.name)
-                files.remove(fd)
-    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
-
-
 def test_every_message_decodes_against_its_schema_and_keeps_one_clock(bump_log):
     path = bump_log[0]
     names = {}
@@ -122,20 +112,16 @@ def test_every_message_decodes_against_its_schema_and_keeps_one_clock(bump_log):
         names[channel.topic] = schema.name
         assert message.publish_time == message.log_time  # one clock: simulation time
         assert message.log_time >= EPOCH_NS
-        if schema.encoding == "jsonschema":
-            body = json.loads(message.data)
-            jsonschema.validate(body, json.loads(schema.data))
-            stamp = body["timestamp"]["sec"] * 10**9 + body["timestamp"]["nsec"]
+        assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
+        decoded = message_class(schema).FromString(message.data)  # raises on bytes that do not match
+        if schema.name == "foxglove.FrameTransforms":
+            stamps = [t.timestamp for t in decoded.transforms]
+        elif schema.name == "foxglove.SceneUpdate":
+            stamps = [e.timestamp for e in decoded.entities]
         else:
-            assert schema.encoding == "protobuf"
-            decoded = _protobuf_class(schema).FromString(message.data)
-            stamps = (
-                [t.timestamp for t in decoded.transforms]
-                if schema.name == "foxglove.FrameTransforms"
-                else [e.timestamp for e in decoded.entities]
-            )
-            assert len({(s.seconds, s.nanos) for s in stamps}) == 1
-            stamp = stamps[0].seconds * 10**9 + stamps[0].nanos
+            stamps = [decoded.timestamp]
+        assert len({(s.seconds, s.nanos) for s in stamps}) == 1
+        stamp = stamps[0].seconds * 10**9 + stamps[0].nanos
         assert stamp == message.log_time
     assert names["/tf"] == "foxglove.FrameTransforms"
     assert names["/scene"] == "foxglove.SceneUpdate"
@@ -147,7 +133,7 @@ def test_transform_tree_has_one_root_and_unit_quaternions(bump_log):
     tf_class = scene_entities = None
     for schema, channel, message in messages(path):
         if channel.topic == "/tf":
-            tf_class = tf_class or _protobuf_class(schema)
+            tf_class = tf_class or message_class(schema)
             decoded = tf_class.FromString(message.data)
             parents = {}
             for t in decoded.transforms:
@@ -161,7 +147,7 @@ def test_transform_tree_has_one_root_and_unit_quaternions(bump_log):
                 assert name in parents
             frames = set(parents) | roots
         elif channel.topic == "/scene":
-            scene_entities = _protobuf_class(schema).FromString(message.data).entities
+            scene_entities = message_class(schema).FromString(message.data).entities
     assert scene_entities, "no geometry"
     for entity in scene_entities:
         assert entity.frame_locked
@@ -201,8 +187,8 @@ def test_every_chunk_spans_at_most_one_simulated_second(tmp_path):
     with path.open("rb") as f:
         chunks = make_reader(f).get_summary().chunk_indexes
     assert len(chunks) >= 3
-    for chunk in chunks:  # flushed at every whole second: a killed run loses at most one second
-        assert chunk.message_end_time - chunk.message_start_time <= 10**9
+    for chunk in chunks:  # ended every half second: with the writer's lag a kill loses less than 1 s
+        assert chunk.message_end_time - chunk.message_start_time < FLUSH_EVERY_S * 1e9
 
 
 def _start(tmp_path: Path, out: Path, duration: str = "60") -> subprocess.Popen:
