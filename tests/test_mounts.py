@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from gyromj.controllers.linearize import linearize
 from gyromj.model import MISSILES, build
 
-from helpers import FRICTIONLESS, continuous_jacobians, dof, scenario, scene_with_only
+from helpers import FRICTIONLESS, dof, scenario, scene_with_only
 from test_gyro_laws import zero_crossing_frequency
 
 G = 9.81
@@ -81,8 +82,7 @@ def test_mount_frequencies_match_the_analytic_values(body):
     m.opt.gravity[:] = 0
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    dq, dv = continuous_jacobians(m, d)
-    a = np.block([[np.zeros((3, 3)), np.eye(3)], [dq, dv]])
+    a = linearize(scene, data=d, joints=[f"{body}_z", f"{body}_pitch", f"{body}_tilt"], actuators=[]).A
     engine = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * np.pi)
     np.testing.assert_allclose(engine, analytic_frequencies(m, d, body, k), rtol=2e-2)
 

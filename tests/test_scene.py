@@ -9,9 +9,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import gyromj
+from gyromj.controllers.linearize import linearize
 from gyromj.model import MOUNT_SIGNS, build
 
-from helpers import continuous_jacobians, dof, scenario, scene_with_only
+from helpers import dof, scenario, scene_with_only
 
 G = 9.81
 
@@ -161,7 +162,7 @@ def test_heave_pitch_tilt_stiffness_follow_from_the_element_positions(body):
     m.opt.gravity[:] = 0
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    dq, _ = continuous_jacobians(m, d)
+    dq = linearize(scene, data=d, joints=joints, actuators=[]).A[3:, :3]
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     stiffness = -full @ dq  # K = -M d(qacc)/dq
