@@ -144,3 +144,121 @@ def linearize(
         ctrl=u0,
         meta={"scenario": scene.scenario.name, "eps": eps, "eps_velocity": eps_velocity, "eps_control": eps_control},
     )
+
+
+# The controlled subsystem (paper eq. 5.4 plus the platform angles it omits): gyro gimbal angles and
+# rates, platform angles and rates; inputs: all seven correction motors.
+SUBSYSTEM_JOINTS = (
+    "gyro1_inner", "gyro1_outer", "gyro2_outer", "gyro2_inner", "platform_roll", "platform_pitch", "platform_yaw"
+)  # fmt: skip
+# The paper's names of those joints, in that order.
+PAPER_NAMES = ("psi_g1", "theta_g1", "psi_g2", "theta_g2", "phi_p", "theta_p", "psi_p")
+CORRECTION_MOTORS = (
+    "platform_yaw", "platform_pitch", "platform_roll", "gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"
+)  # fmt: skip
+
+
+def base_joints(scene: Scene) -> list[str]:
+    """The joints of the body the gyro platform is mounted on: its motion is the disturbance."""
+    mount = scene.scenario.platform.mount
+    return [f"{mount}_pitch", f"{mount}_tilt", f"{mount}_z"]
+
+
+def controlled_subsystem(
+    scene: Scene, data: mujoco.MjData | None = None, eps: float = 1e-4, eps_velocity: float = 1e-2
+) -> Linearization:
+    """The gyro platform's linear model on a base whose motion is prescribed (the paper's model).
+
+    dx/dt = A x + B u + E w with x = [angles of SUBSYSTEM_JOINTS, their rates] (14), u = the seven
+    correction motors [N m], w = [base pitch rate, tilt rate, vertical velocity; base pitch, tilt and
+    vertical accelerations] of the mount body's joints (rad/s, m/s; rad/s^2, m/s^2), in ``meta["E"]``.
+    With the base at rest the platform's joint angles are its inertial attitude.
+
+    Every DOF outside the subsystem follows its prescribed acceleration (zero for A and B; the rotors
+    keep their speed), so qacc_s = M_ss^-1 (qfrc_smooth_s - M_so a_o): the subsystem rows of the
+    equations of motion, with MuJoCo's forces (gyroscopic, Coriolis, gravity, damping, actuators).
+    Steps as in :func:`linearize`.
+    """
+    m = scene.model
+    d0 = data if data is not None else scene.make_data()
+    s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
+    s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
+    others = np.setdiff1d(np.arange(m.nv), s_dofs)
+    base = base_joints(scene)
+    b_dofs = np.array([m.joint(j).dofadr[0] for j in base])
+    act = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
+    full = np.zeros((m.nv, m.nv))
+
+    saved = m.opt.disableflags
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    d = mujoco.MjData(m)
+    try:
+        d.qpos[:], d.qvel[:], d.ctrl[:] = d0.qpos, d0.qvel, d0.ctrl
+        d.mocap_pos[:], d.mocap_quat[:] = d0.mocap_pos, d0.mocap_quat
+        q0, v0, u0 = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
+
+        def held_qacc() -> np.ndarray:
+            mujoco.mj_forward(m, d)
+            mujoco.mj_fullM(m, d, full)
+            return np.linalg.solve(full[np.ix_(s_dofs, s_dofs)], d.qfrc_smooth[s_dofs])
+
+        def centred(setter, values: np.ndarray, step: float) -> np.ndarray:
+            columns = []
+            for k in range(len(values)):
+                diff = np.zeros(len(s_dofs))
+                for sign in (1.0, -1.0):
+                    setter(k, sign * step)
+                    diff += sign * held_qacc() / (2 * step)
+                    setter(k, 0.0)
+                columns.append(diff)
+            return np.array(columns).T
+
+        def set_q(k, delta):
+            d.qpos[:] = q0
+            d.qpos[s_qadr[k]] += delta
+
+        def set_v(k, delta):
+            d.qvel[:] = v0
+            d.qvel[s_dofs[k]] += delta
+
+        def set_vb(k, delta):
+            d.qvel[:] = v0
+            d.qvel[b_dofs[k]] += delta
+
+        def set_u(k, delta):
+            d.ctrl[:] = u0
+            d.ctrl[act[k]] += delta
+
+        dq = centred(set_q, s_qadr, eps)
+        dv = centred(set_v, s_dofs, eps_velocity)
+        du = centred(set_u, act, 1e-2)
+        e_v = centred(set_vb, b_dofs, eps_velocity)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = q0, v0, u0
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, full)
+        e_a = -np.linalg.solve(full[np.ix_(s_dofs, s_dofs)], full[np.ix_(s_dofs, b_dofs)])
+    finally:
+        m.opt.disableflags = saved
+
+    n, k = len(s_dofs), len(act)
+    zeros = np.zeros((n, len(b_dofs)))
+    joints = list(SUBSYSTEM_JOINTS)
+    return Linearization(
+        A=np.block([[np.zeros((n, n)), np.eye(n)], [dq, dv]]),
+        B=np.vstack([np.zeros((n, k)), du]),
+        state_names=joints + [f"{j}_rate" for j in joints],
+        input_names=list(CORRECTION_MOTORS),
+        joints=joints,
+        actuators=list(CORRECTION_MOTORS),
+        qpos=q0,
+        qvel=v0,
+        ctrl=u0,
+        meta={
+            "scenario": scene.scenario.name,
+            "E": np.block([[zeros, zeros], [e_v, e_a]]),
+            "disturbance_names": [f"{j}_rate" for j in base] + [f"{j}_acc" for j in base],
+            "paper_names": list(PAPER_NAMES),
+            "eps": eps,
+            "eps_velocity": eps_velocity,
+        },
+    )

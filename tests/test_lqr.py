@@ -1,0 +1,80 @@
+"""LQR design against closed forms and residuals, and on the gyro platform's engine linearisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gyromj.controllers.linearize import controlled_subsystem
+from gyromj.controllers.lqr import DesignError, design, initial_weights
+from gyromj.model import build
+
+from helpers import scenario
+
+DOUBLE_INTEGRATOR = (np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]))
+
+
+def test_double_integrator_gain_is_one_and_root_three():
+    a, b = DOUBLE_INTEGRATOR
+    gains = design(a, b, np.eye(2), np.eye(1), ctrl_dt=1e-3, method="continuous")
+    np.testing.assert_allclose(gains.K, [[1.0, np.sqrt(3.0)]], rtol=1e-12)
+    # The Riccati residual vanishes at P.
+    p = gains.P
+    residual = a.T @ p + p @ a - p @ b @ b.T @ p + np.eye(2)
+    np.testing.assert_allclose(residual, 0.0, atol=1e-12)
+
+
+def test_the_papers_riccati_form_is_the_standard_one_with_half_r():
+    a, b = DOUBLE_INTEGRATOR
+    q, r = np.eye(2), 2.0 * np.eye(1)
+    paper = design(a, b, q, r, ctrl_dt=1e-3, method="paper")
+    p = paper.P
+    # (5.6) as printed: A'P + PA - 2 P B R^-1 B'P + Q = 0, and K = R^-1 B'P (5.5)
+    np.testing.assert_allclose(a.T @ p + p @ a - 2 * p @ b @ np.linalg.inv(r) @ b.T @ p + q, 0.0, atol=1e-12)
+    np.testing.assert_allclose(paper.K, np.linalg.inv(r) @ b.T @ p, rtol=1e-12)
+    standard = design(a, b, q, r / 2, ctrl_dt=1e-3, method="continuous")
+    np.testing.assert_allclose(paper.K, standard.K / 2, rtol=1e-12)
+
+
+def test_discrete_design_satisfies_the_dare_and_is_stable():
+    import control
+
+    a, b = DOUBLE_INTEGRATOR
+    gains = design(a, b, np.eye(2), np.eye(1), ctrl_dt=0.01)
+    sampled = control.c2d(control.ss(a, b, np.eye(2), 0), 0.01)
+    ad, bd, p = sampled.A, sampled.B, gains.P
+    residual = ad.T @ p @ ad - p - ad.T @ p @ bd @ np.linalg.solve(1 + bd.T @ p @ bd, bd.T @ p @ ad) + np.eye(2)
+    np.testing.assert_allclose(residual, 0.0, atol=1e-9)
+    assert gains.spectral_radius < 1
+
+
+def test_bad_weights_are_errors():
+    a, b = DOUBLE_INTEGRATOR
+    with pytest.raises(DesignError, match="R must be positive definite"):
+        design(a, b, np.eye(2), np.zeros((1, 1)), ctrl_dt=1e-3)
+    with pytest.raises(DesignError, match="Q must be positive semi-definite"):
+        design(a, b, -np.eye(2), np.eye(1), ctrl_dt=1e-3)
+    with pytest.raises(DesignError, match="x_max and u_max must be > 0"):
+        initial_weights([0.1, 0.0], [1.0])
+
+
+@pytest.fixture(scope="module")
+def platform_model():
+    return controlled_subsystem(build(scenario()))
+
+
+def test_platform_lqr_stabilises_the_sampled_loop_with_the_nutation_modes(platform_model):
+    lin = platform_model
+    nutation = np.abs(np.linalg.eigvals(lin.A).imag).max()
+    assert nutation / (2 * np.pi) > 150  # the 194 Hz nutation is in the model the gain is checked on
+    x_max = np.array([0.35] * 4 + [0.05] * 3 + [1.0] * 4 + [0.5] * 3)
+    u_max = np.array([5.0] * 3 + [0.5] * 4)
+    q, r = initial_weights(x_max, u_max)
+    for method, ctrl_dt in (("discrete", 1e-3), ("paper", 1e-3), ("continuous", 5e-4)):
+        gains = design(lin.A, lin.B, q, r, ctrl_dt=ctrl_dt, method=method)
+        assert gains.spectral_radius < 1
+        assert np.all(gains.poles_continuous.real < 0)
+    # The continuous design is stable in continuous time, yet sampled at 1 kHz it destabilises the
+    # nutation (spectral radius 1.45 measured): it is refused, which is why discrete is the default.
+    with pytest.raises(DesignError, match="does not stabilise the loop sampled at 0.001 s"):
+        design(lin.A, lin.B, q, r, ctrl_dt=1e-3, method="continuous")
