@@ -19,7 +19,7 @@ import control
 import mujoco
 import numpy as np
 
-from gyromj.model import SPIN_JOINTS, Scene
+from gyromj.model import CORRECTION_MOTORS, SPIN_JOINTS, Scene
 
 
 @dataclass
@@ -153,9 +153,6 @@ SUBSYSTEM_JOINTS = (
 )  # fmt: skip
 # The paper's names of those joints, in that order.
 PAPER_NAMES = ("psi_g1", "theta_g1", "psi_g2", "theta_g2", "phi_p", "theta_p", "psi_p")
-CORRECTION_MOTORS = (
-    "platform_yaw", "platform_pitch", "platform_roll", "gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"
-)  # fmt: skip
 
 
 def base_joints(scene: Scene) -> list[str]:
@@ -183,7 +180,6 @@ def controlled_subsystem(
     d0 = data if data is not None else scene.make_data()
     s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
     s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
-    others = np.setdiff1d(np.arange(m.nv), s_dofs)
     base = base_joints(scene)
     b_dofs = np.array([m.joint(j).dofadr[0] for j in base])
     act = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])

@@ -26,6 +26,8 @@ MOUNT_SIGNS = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))
 PLATFORM_JOINTS = ("platform_yaw", "platform_pitch", "platform_roll")
 GYRO_GIMBALS = ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner")
 SPIN_JOINTS = ("gyro1_spin", "gyro2_spin")
+# The seven correction motors (paper: M_kp1..3 and the gyro torquers M_kg), in this order everywhere.
+CORRECTION_MOTORS = (*PLATFORM_JOINTS, *GYRO_GIMBALS)
 MISSILES = ("missile_1", "missile_2", "missile_3", "missile_4")
 VEHICLE_JOINTS = ("vehicle_heave", "vehicle_pitch", "vehicle_roll", *(f"suspension_{c}" for c in CORNERS))
 # The launcher's elastic degrees of freedom, solved for the static equilibrium of the operating point.

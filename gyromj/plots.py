@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gyromj.logread import read_series  # noqa: E402
-from gyromj.signals import CORRECTION_MOTORS  # noqa: E402
+from gyromj.model import CORRECTION_MOTORS  # noqa: E402
 
 TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"]
 MRAD = 1e3

@@ -16,15 +16,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gyromj.model import CORNERS, GYRO_GIMBALS, MISSILES, PLATFORM_JOINTS, SPIN_JOINTS, Scene
+from gyromj.model import CORNERS, CORRECTION_MOTORS, GYRO_GIMBALS, MISSILES, PLATFORM_JOINTS, SPIN_JOINTS, Scene
 
 LAUNCHER_JOINTS = (
     "vehicle_heave", "vehicle_pitch", "vehicle_roll", "pedestal_z", "pedestal_pitch", "pedestal_tilt",
     "turret_z", "turret_pitch", "turret_tilt",
 )  # fmt: skip
-
-# The seven correction motors (paper: M_kp1..3 and the gyro torquers M_kg), in this order everywhere.
-CORRECTION_MOTORS = (*PLATFORM_JOINTS, *GYRO_GIMBALS)
 
 
 def quat_to_euler(quat: np.ndarray) -> np.ndarray:
