@@ -158,7 +158,7 @@ PAPER_NAMES = ("psi_g1", "theta_g1", "psi_g2", "theta_g2", "phi_p", "theta_p", "
 def base_joints(scene: Scene) -> list[str]:
     """The joints of the body the gyro platform is mounted on: its motion is the disturbance."""
     mount = scene.scenario.platform.mount
-    return [f"{mount}_pitch", f"{mount}_tilt", f"{mount}_z"]
+    return [j for j in (f"{mount}_pitch", f"{mount}_tilt", f"{mount}_z") if scene.has_joint(j)]
 
 
 def controlled_subsystem(
@@ -181,7 +181,7 @@ def controlled_subsystem(
     s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
     s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
     base = base_joints(scene)
-    b_dofs = np.array([m.joint(j).dofadr[0] for j in base])
+    b_dofs = np.array([m.joint(j).dofadr[0] for j in base], dtype=int)
     act = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
     full = np.zeros((m.nv, m.nv))
 
@@ -228,7 +228,7 @@ def controlled_subsystem(
         dq = centred(set_q, s_qadr, eps)
         dv = centred(set_v, s_dofs, eps_velocity)
         du = centred(set_u, act, 1e-2)
-        e_v = centred(set_vb, b_dofs, eps_velocity)
+        e_v = centred(set_vb, b_dofs, eps_velocity) if len(b_dofs) else np.zeros((len(s_dofs), 0))
         d.qpos[:], d.qvel[:], d.ctrl[:] = q0, v0, u0
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, full)

@@ -41,6 +41,17 @@ ELASTIC_JOINTS = (
     "turret_tilt",
     *(f"{m}_rail" for m in MISSILES),  # latched: they settle on their (soft) latch constraints
 )
+# Every joint of the launcher (held still by a scenario's fixed_base).
+LAUNCHER_JOINTS = (
+    *VEHICLE_JOINTS,
+    "pedestal_z",
+    "pedestal_pitch",
+    "pedestal_tilt",
+    "turret_z",
+    "turret_pitch",
+    "turret_tilt",
+    *(f"{m}_rail" for m in MISSILES),
+)
 OPERATING_POINT = "operating_point"
 
 
@@ -388,7 +399,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     """Compile the scene and add its named operating point: the launcher at static equilibrium, the
     platform at its initial angles, and the rotors at n_g with their spin motors commanding n_g.
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
-    locked = tuple(lock)
+    locked = tuple(lock) + tuple(j for j in LAUNCHER_JOINTS if s.fixed_base and j not in lock)
     spec = build_spec(s, locked)
     model = compile_spec(spec)
     data = mujoco.MjData(model)
@@ -400,7 +411,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     for name, angle in zip(PLATFORM_JOINTS, s.platform.initial_angles):
         if present(name):
             data.joint(name).qpos = angle
-    if equilibrium:
+    if equilibrium and any(present(j) for j in ELASTIC_JOINTS):
         wheels = [model.body(f"wheel_{c}").id for c in CORNERS]
         mocap = [model.body(f"road_{c}").mocapid[0] for c in CORNERS]
         for _ in range(3):  # the road points follow the wheels' small horizontal shift under load

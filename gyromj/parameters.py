@@ -215,6 +215,45 @@ class Platform(Section):
 
 
 # --------------------------------------------------------------------------------------------------
+# Control
+# --------------------------------------------------------------------------------------------------
+
+
+class Control(Section):
+    """Programmed (inverse-dynamics) control plus LQR correction of the seven correction motors.
+
+    The x_max of the paper's weight rule (5.7), q_ii = 1/(2 x_i,max), are the largest excursions the
+    design expects of each state; u_max are the motors' limits (platform.motor_limit, gyro.torquer_limit).
+    """
+
+    mode: Literal["none", "feedforward", "correction", "both"] = q(
+        "none", "-", "none, programmed control only, LQR correction only, or both (u = u_p + u_k)"
+    )
+    design: Literal["discrete", "continuous", "paper"] = q(
+        "discrete", "-", "LQR on the ZOH discretisation (default), continuous CARE, or the paper's (5.6)"
+    )
+    weights: str = q("initial", "-", "initial (rule 5.7), optimized (from `gyromj tune`), or a weights file path")
+    gyro_angle_max: float = q(0.35, "rad", "x_max of the gyro gimbal angles: their stops (gyro.gimbal_range)", gt=0)
+    gyro_rate_max: float = q(
+        1.0, "rad/s", "x_max of the gyro gimbal rates: about the precession rate at the torquer limit, M/H", gt=0
+    )
+    platform_angle_max: float = q(
+        0.05, "rad", "x_max of the platform attitude: the 0.035 rad release offset of the paper's Figs. 13-14", gt=0
+    )
+    platform_rate_max: float = q(0.5, "rad/s", "x_max of the platform rates: estimate, 10 x the cone's rate", gt=0)
+    reference: Literal["hold", "cone"] = q("hold", "-", "desired platform motion: hold level, or the conical scan")
+    cone_half_angle: float = q(0.05, "rad", "P: conical scan, paper Figs. 19-20 (half-angle of the cone)", gt=0)
+    cone_frequency: float = q(0.5, "Hz", "conical scan frequency", gt=0)
+    model_inertia_error: float = q(
+        0.0, "-", "relative error of every inertia in the controller's model (0.1: 10 % too large)", gt=-0.9, lt=10
+    )
+    angle_noise: float = q(0.0, "rad", "standard deviation of the angle sensors' white noise", ge=0)
+    rate_noise: float = q(0.0, "rad/s", "standard deviation of the rate sensors' white noise", ge=0)
+    angle_bias: float = q(0.0, "rad", "constant bias of every angle sensor")
+    rate_bias: float = q(0.0, "rad/s", "constant bias of every rate sensor")
+
+
+# --------------------------------------------------------------------------------------------------
 # Simulation settings
 # --------------------------------------------------------------------------------------------------
 

@@ -17,6 +17,7 @@ from typing import Any
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from gyromj.parameters import (
+    Control,
     Gyro,
     Missiles,
     Pedestal,
@@ -43,6 +44,7 @@ class Scenario(Section):
     description: str = q("", "-", "one line shown by `gyromj scenarios`")
     duration: float = q(2.0, "s", "simulated time", gt=0)
     seed: int = q(0, "-", "seed of every random choice in the run", ge=0)
+    fixed_base: bool = q(False, "-", "hold the whole launcher still (the gyro platform on a fixed base)")
     sim: Sim = Field(default_factory=Sim)
     road: Road = Field(default_factory=Road)
     vehicle: Vehicle = Field(default_factory=Vehicle)
@@ -52,6 +54,7 @@ class Scenario(Section):
     platform: Platform = Field(default_factory=Platform)
     gyro1: Gyro = Field(default_factory=Gyro)
     gyro2: Gyro = Field(default_factory=Gyro)
+    control: Control = Field(default_factory=Control)
 
     @model_validator(mode="after")
     def _control_period_is_whole_multiple(self) -> Scenario:

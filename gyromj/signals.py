@@ -81,8 +81,12 @@ class Signals:
             s = m.sensor(name)
             return list(range(int(s.adr[0]), int(s.adr[0] + s.dim[0])))
 
-        self.q = {j: int(m.joint(j).qposadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *LAUNCHER_JOINTS)}
-        self.q.update({n: int(m.joint(f"{n}_rail").qposadr[0]) for n in MISSILES})
+        present = scene.has_joint
+        # Joints a scene has locked (a fixed base) read as zero.
+        self.q = {
+            j: int(m.joint(j).qposadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *LAUNCHER_JOINTS) if present(j)
+        }
+        self.q.update({n: int(m.joint(f"{n}_rail").qposadr[0]) for n in MISSILES if present(f"{n}_rail")})
         self.v = {j: int(m.joint(j).dofadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *SPIN_JOINTS)}
         self.sensor = {
             name: sensor(name)
@@ -145,7 +149,7 @@ class Signals:
         mocap_z = rows[:, sl["mocap_z"]]
 
         def q(j):
-            return qpos[:, self.q[j]]
+            return qpos[:, self.q[j]] if j in self.q else np.zeros(len(rows))
 
         def v(j):
             return qvel[:, self.v[j]]

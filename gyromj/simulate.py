@@ -181,7 +181,8 @@ def run(
     """Run a scenario headless and return its summary.
 
     scenario: the validated scenario; scene: a prebuilt scene of it (built if None);
-    controller(m, d): sets d.ctrl once per control period (zero-order hold);
+    controller(m, d): sets d.ctrl once per control period (zero-order hold); default: the scenario's
+    platform controller when control.mode is not none (its summary() joins the run's summary);
     observers: called once per control period (logging); duration: override of scenario.duration [s];
     stop(): polled once per control period, a True ends the run early (marked ``interrupted``).
     Raises PhysicsError if the physics diverges.
@@ -189,6 +190,10 @@ def run(
     scene = scene or build(scenario)
     m = scene.model
     d = scene.make_data()
+    if controller is None and scenario.control.mode != "none":
+        from gyromj.controllers.feedback import PlatformController
+
+        controller = PlatformController(scene)
     duration = scenario.duration if duration is None else duration
     steps = scenario.steps_per_control
     n_control = math.ceil(round(duration / scenario.sim.ctrl_dt, 9))
@@ -226,4 +231,6 @@ def run(
         "interrupted": interrupted,
         **peaks.summary(),
     }
+    if hasattr(controller, "summary"):
+        summary.update(controller.summary())
     return RunResult(summary=summary, scene=scene, data=d, interrupted=interrupted)

@@ -1,0 +1,248 @@
+"""The platform controller: programmed control from inverse dynamics plus LQR correction (paper §5).
+
+Called by the run loop once per control period (zero-order hold between calls). It reads the scene's
+sensors, not the true state: the gyro gimbals' angle and rate sensors, the platform's attitude
+(quaternion) and rate gyro, and, for the programmed control, the base's attitude, rate gyro and angular
+acceleration sensors. Noise and bias per sensor are scenario options (off by default).
+
+u = u_p + u_k, each term switched by ``control.mode``:
+
+* u_p: ``mj_inverse`` on a copy of the model (friction off: Coulomb friction is the disturbance the
+  correction handles) at the current base motion and the desired platform and gyro motion;
+* u_k = -K (x - x_p), K from :mod:`gyromj.controllers.lqr` on the engine's linearisation
+  (:func:`gyromj.controllers.linearize.controlled_subsystem`).
+
+The command goes to ``d.ctrl`` unclipped; MuJoCo clips it to each motor's range. The controller
+records, per motor, the unclipped peak and the fraction of control periods spent saturated.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
+from gyromj.controllers.lqr import Gains, design, initial_weights
+from gyromj.model import CORRECTION_MOTORS, Scene
+from gyromj.scenario import ConfigError
+from gyromj.signals import quat_to_euler
+
+# Platform joints within SUBSYSTEM_JOINTS and the inertial axis each one turns about (x, y, z).
+PLATFORM_AXES = {"platform_roll": 0, "platform_pitch": 1, "platform_yaw": 2}
+GYRO_JOINTS = tuple(j for j in SUBSYSTEM_JOINTS if j.startswith("gyro"))
+
+
+def state_limits(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """x_max (14) and u_max (7) of the weight rule, in the order of SUBSYSTEM_JOINTS and the motors."""
+    c = scene.scenario.control
+    angles = [c.gyro_angle_max if j.startswith("gyro") else c.platform_angle_max for j in SUBSYSTEM_JOINTS]
+    rates = [c.gyro_rate_max if j.startswith("gyro") else c.platform_rate_max for j in SUBSYSTEM_JOINTS]
+    s = scene.scenario
+    u_max = [s.platform.motor_limit] * 3 + [s.gyro1.torquer_limit] * 2 + [s.gyro2.torquer_limit] * 2
+    return np.array(angles + rates), np.array(u_max)
+
+
+def load_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray, str]:
+    """Q, R and where they came from, per ``control.weights``."""
+    s = scene.scenario
+    x_max, u_max = state_limits(scene)
+    choice = s.control.weights
+    if choice == "initial":
+        q, r = initial_weights(x_max, u_max)
+        return q, r, "initial (rule 5.7)"
+    path = Path(choice)
+    if choice == "optimized":
+        from gyromj.scenario import _scenario_dir
+
+        path = _scenario_dir() / f"{s.name}.weights.toml"
+        if not path.is_file():
+            raise ConfigError(
+                f"control.weights = 'optimized': no optimized weights for scenario {s.name!r} "
+                f"(expected {path.name}); run `gyromj tune {s.name}` or give a weights file"
+            )
+    if not path.is_file():
+        raise ConfigError(f"control.weights: {choice!r} is neither initial, optimized nor an existing file")
+    try:
+        raw = tomllib.loads(path.read_text())
+        q = np.diag(np.asarray(raw["q"], dtype=float))
+        r = np.diag(np.asarray(raw["r"], dtype=float))
+    except (tomllib.TOMLDecodeError, KeyError, ValueError, TypeError) as exc:
+        raise ConfigError(f"control.weights file {str(path)!r}: needs arrays q (14) and r (7): {exc}") from None
+    if q.shape != (14, 14) or r.shape != (7, 7):
+        raise ConfigError(f"control.weights file {str(path)!r}: q must have 14 entries and r 7")
+    return q, r, str(path)
+
+
+def controller_model(scene: Scene) -> Scene:
+    """The scene as the controller believes it: every inertia off by control.model_inertia_error."""
+    error = scene.scenario.control.model_inertia_error
+    if error == 0.0:
+        return scene
+    model = copy.deepcopy(scene.model)
+    model.body_inertia[:] *= 1.0 + error  # masses as built: the paper's variant errs in inertia only
+    return dataclasses.replace(scene, model=model)
+
+
+class PlatformController:
+    """The controller of one run (stateful: statistics, noise generator)."""
+
+    def __init__(self, scene: Scene):
+        s = scene.scenario
+        self.scene = scene
+        self.mode = s.control.mode
+        self.ctrl_dt = s.sim.ctrl_dt
+        believed = controller_model(scene)
+        self.linearization = controlled_subsystem(believed)
+        q, r, self.weights_source = load_weights(scene)
+        self.gains: Gains = design(self.linearization.A, self.linearization.B, q, r, self.ctrl_dt, s.control.design)
+        m = scene.model
+        self.motor_ids = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
+        self.limits = m.actuator_ctrlrange[self.motor_ids, 1].copy()
+        # Feedforward model: the controller's belief, Coulomb friction off.
+        self.ff_model = copy.deepcopy(believed.model)
+        self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+        self.ff_data = mujoco.MjData(self.ff_model)
+        self.s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
+        self.s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
+        # Motor k drives SUBSYSTEM_JOINTS[motor_joint[k]] (motor names are their joints' names).
+        self.motor_joint = np.array([SUBSYSTEM_JOINTS.index(a) for a in CORRECTION_MOTORS])
+
+        def sensor(name: str) -> slice:
+            sens = m.sensor(name)
+            return slice(int(sens.adr[0]), int(sens.adr[0] + sens.dim[0]))
+
+        self.gyro_angle = [sensor(f"{j}_angle") for j in GYRO_JOINTS]
+        self.gyro_rate = [sensor(f"{j}_rate") for j in GYRO_JOINTS]
+        self.platform_quat = sensor("platform_attitude")
+        self.platform_gyro = sensor("platform_imu_gyro")
+        mount = s.platform.mount
+        self.base_quat = sensor(f"{mount}_attitude")
+        self.base_gyro = sensor(f"{mount}_imu_gyro")
+        self.base_angacc = sensor(f"{mount}_angacc")
+        self.rng = np.random.default_rng(s.seed + 1)
+        self.noise = (s.control.angle_noise, s.control.rate_noise)
+        self.bias = (s.control.angle_bias, s.control.rate_bias)
+        c = s.control
+        self.cone = (c.cone_half_angle, 2 * np.pi * c.cone_frequency) if c.reference == "cone" else None
+        # statistics
+        self.periods = 0
+        self.saturated = np.zeros(len(CORRECTION_MOTORS))
+        self.peak_command = np.zeros(len(CORRECTION_MOTORS))
+        self.error_sq_sum = 0.0
+        self.tracking_peak = 0.0
+        self.initial_error: float | None = None
+        self.last_unsettled = 0.0
+
+    # ---------------------------------------------------------------------------------------------
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired inertial platform [roll, pitch, yaw], rates and accelerations at time t."""
+        if self.cone is None:
+            zero = np.zeros(3)
+            return zero, zero.copy(), zero.copy()
+        a, w = self.cone  # (yaw, pitch) on a circle of radius a: sinusoids in quadrature
+        angle = np.array([0.0, a * np.sin(w * t), a * np.cos(w * t)])
+        rate = np.array([0.0, a * w * np.cos(w * t), -a * w * np.sin(w * t)])
+        acc = -(w**2) * angle
+        return angle, rate, acc
+
+    def measured_state(self, d: mujoco.MjData) -> np.ndarray:
+        """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors."""
+        sd = d.sensordata
+        angle_noise, rate_noise = self.noise
+        angle_bias, rate_bias = self.bias
+        attitude = quat_to_euler(sd[self.platform_quat][None, :])[0]  # roll, pitch, yaw
+        rates = sd[self.platform_gyro]
+        x = np.empty(14)
+        for k, j in enumerate(SUBSYSTEM_JOINTS):
+            if j in PLATFORM_AXES:
+                x[k] = attitude[PLATFORM_AXES[j]]
+                x[7 + k] = rates[PLATFORM_AXES[j]]
+            else:
+                g = GYRO_JOINTS.index(j)
+                x[k] = sd[self.gyro_angle[g]][0]
+                x[7 + k] = sd[self.gyro_rate[g]][0]
+        x[:7] += angle_bias
+        x[7:] += rate_bias
+        if angle_noise:
+            x[:7] += self.rng.normal(0.0, angle_noise, 7)
+        if rate_noise:
+            x[7:] += self.rng.normal(0.0, rate_noise, 7)
+        return x
+
+    def feedforward(self, d: mujoco.MjData, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> np.ndarray:
+        """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion."""
+        m, dd = self.ff_model, self.ff_data
+        sd = d.sensordata
+        base = quat_to_euler(sd[self.base_quat][None, :])[0]
+        base_rate = sd[self.base_gyro]
+        base_acc = sd[self.base_angacc]
+        dd.qpos[:], dd.qvel[:], dd.qacc[:] = d.qpos, d.qvel, d.qacc
+        dd.mocap_pos[:], dd.mocap_quat[:], dd.ctrl[:] = d.mocap_pos, d.mocap_quat, d.ctrl
+        for k, j in enumerate(SUBSYSTEM_JOINTS):
+            if j in PLATFORM_AXES:  # small angles: joint = inertial - base, about the same axis
+                a = PLATFORM_AXES[j]
+                dd.qpos[self.s_qadr[k]] = ref[a] - base[a]
+                dd.qvel[self.s_dofs[k]] = ref_rate[a] - base_rate[a]
+                dd.qacc[self.s_dofs[k]] = ref_acc[a] - base_acc[a]
+            else:  # the gyros held at their null, at rest in the platform
+                dd.qpos[self.s_qadr[k]] = 0.0
+                dd.qvel[self.s_dofs[k]] = 0.0
+                dd.qacc[self.s_dofs[k]] = 0.0
+        mujoco.mj_inverse(m, dd)
+        return dd.qfrc_inverse[self.s_dofs][self.motor_joint]
+
+    def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        ref, ref_rate, ref_acc = self.reference(d.time)
+        x = self.measured_state(d)
+        x_p = np.zeros(14)
+        for k, j in enumerate(SUBSYSTEM_JOINTS):
+            if j in PLATFORM_AXES:
+                x_p[k] = ref[PLATFORM_AXES[j]]
+                x_p[7 + k] = ref_rate[PLATFORM_AXES[j]]
+        u_p = self.feedforward(d, ref, ref_rate, ref_acc) if self.mode in ("feedforward", "both") else np.zeros(7)
+        u_k = -self.gains.K @ (x - x_p) if self.mode in ("correction", "both") else np.zeros(7)
+        u = u_p + u_k
+        d.ctrl[self.motor_ids] = u
+        record = self.scene.control
+        record.reference[:3], record.reference[3:] = ref, ref_rate
+        record.feedforward[:] = u_p
+        record.correction[:] = u_k
+        self._account(d.time, u, x, x_p)
+
+    def _account(self, t: float, u: np.ndarray, x: np.ndarray, x_p: np.ndarray) -> None:
+        self.periods += 1
+        np.maximum(self.peak_command, np.abs(u), out=self.peak_command)
+        self.saturated += np.abs(u) > self.limits
+        platform = [k for k, j in enumerate(SUBSYSTEM_JOINTS) if j in PLATFORM_AXES]
+        error = x[platform] - x_p[platform]
+        self.error_sq_sum += float(error @ error)
+        if self.initial_error is None:
+            self.initial_error = float(np.abs(error).max())
+        if self.initial_error > 0 and np.abs(error).max() > 0.02 * self.initial_error:
+            self.last_unsettled = t + self.ctrl_dt
+        if self.cone is not None and t >= 0.5:  # after the first 0.5 s (the paper's Fig. 19 start-up)
+            self.tracking_peak = max(self.tracking_peak, float(np.sqrt(error @ error)))
+
+    def summary(self) -> dict[str, Any]:
+        """The control figures of the run (stable keys of --summary-json)."""
+        n = max(self.periods, 1)
+        out: dict[str, Any] = {
+            "control_mode": self.mode,
+            "lqr_design": self.gains.design,
+            "lqr_weights": self.weights_source,
+            "lqr_spectral_radius": self.gains.spectral_radius,
+            "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
+            "settling_time_s": self.last_unsettled if self.initial_error else 0.0,
+            "max_abs_torque_nm": {a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
+            "saturation_fraction": {a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
+        }
+        if self.cone is not None:  # the largest attitude error after 0.5 s over the cone's half-angle
+            out["tracking_error_rel"] = self.tracking_peak / self.cone[0]
+        return out
