@@ -92,14 +92,18 @@ def controller_model(scene: Scene) -> Scene:
 class PlatformController:
     """The controller of one run (stateful: statistics, noise generator)."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, weights: tuple[np.ndarray, np.ndarray] | None = None):
+        """weights: (Q, R) to use instead of control.weights (the tuner's candidates)."""
         s = scene.scenario
         self.scene = scene
         self.mode = s.control.mode
         self.ctrl_dt = s.sim.ctrl_dt
         believed = controller_model(scene)
         self.linearization = controlled_subsystem(believed)
-        q, r, self.weights_source = load_weights(scene)
+        if weights is None:
+            q, r, self.weights_source = load_weights(scene)
+        else:
+            (q, r), self.weights_source = weights, "given"
         self.gains: Gains = design(self.linearization.A, self.linearization.B, q, r, self.ctrl_dt, s.control.design)
         m = scene.model
         self.motor_ids = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
@@ -136,6 +140,8 @@ class PlatformController:
         self.peak_command = np.zeros(len(CORRECTION_MOTORS))
         self.error_sq_sum = 0.0
         self.tracking_peak = 0.0
+        self.itae = 0.0  # integral of t |e| dt, rad s^2
+        self.excess = 0.0  # integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s
         self.initial_error: float | None = None
         self.last_unsettled = 0.0
 
@@ -225,6 +231,8 @@ class PlatformController:
         self.error_sq_sum += float(error @ error)
         if self.initial_error is None:
             self.initial_error = float(np.abs(error).max())
+        self.itae += t * float(np.sqrt(error @ error)) * self.ctrl_dt
+        self.excess += float(np.maximum(np.abs(u) / self.limits - 1.0, 0.0).sum()) * self.ctrl_dt
         if self.initial_error > 0 and np.abs(error).max() > 0.02 * self.initial_error:
             self.last_unsettled = t + self.ctrl_dt
         if self.cone is not None and t >= 0.5:  # after the first 0.5 s (the paper's Fig. 19 start-up)
@@ -239,7 +247,10 @@ class PlatformController:
             "lqr_weights": self.weights_source,
             "lqr_spectral_radius": self.gains.spectral_radius,
             "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
+            "platform_itae_rad_s2": self.itae,
+            # to 2 % of the initial displacement; a run that never settles reports its length, settled false
             "settling_time_s": self.last_unsettled if self.initial_error else 0.0,
+            "settled": bool(self.initial_error) and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
             "max_abs_torque_nm": {a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
             "saturation_fraction": {a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
         }

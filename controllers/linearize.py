@@ -167,9 +167,10 @@ def controlled_subsystem(
     """The gyro platform's linear model on a base whose motion is prescribed (the paper's model).
 
     dx/dt = A x + B u + E w with x = [angles of SUBSYSTEM_JOINTS, their rates] (14), u = the seven
-    correction motors [N m], w = [base pitch rate, tilt rate, vertical velocity; base pitch, tilt and
-    vertical accelerations] of the mount body's joints (rad/s, m/s; rad/s^2, m/s^2), in ``meta["E"]``.
-    With the base at rest the platform's joint angles are its inertial attitude.
+    correction motors [N m], w = [base pitch, tilt, vertical position; their rates; their
+    accelerations] of the mount body's joints (rad, m; rad/s, m/s; rad/s^2, m/s^2), in ``meta["E"]``
+    (names in ``meta["disturbance_names"]``). With the base at rest the platform's joint angles are its
+    inertial attitude; on a moving base its inertial attitude is joint angle plus base angle.
 
     Every DOF outside the subsystem follows its prescribed acceleration (zero for A and B; the rotors
     keep their speed), so qacc_s = M_ss^-1 (qfrc_smooth_s - M_so a_o): the subsystem rows of the
@@ -182,6 +183,7 @@ def controlled_subsystem(
     s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
     base = base_joints(scene)
     b_dofs = np.array([m.joint(j).dofadr[0] for j in base], dtype=int)
+    b_qadr = np.array([m.joint(j).qposadr[0] for j in base], dtype=int)
     act = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
     full = np.zeros((m.nv, m.nv))
 
@@ -217,6 +219,10 @@ def controlled_subsystem(
             d.qvel[:] = v0
             d.qvel[s_dofs[k]] += delta
 
+        def set_qb(k, delta):
+            d.qpos[:] = q0
+            d.qpos[b_qadr[k]] += delta
+
         def set_vb(k, delta):
             d.qvel[:] = v0
             d.qvel[b_dofs[k]] += delta
@@ -228,7 +234,9 @@ def controlled_subsystem(
         dq = centred(set_q, s_qadr, eps)
         dv = centred(set_v, s_dofs, eps_velocity)
         du = centred(set_u, act, 1e-2)
-        e_v = centred(set_vb, b_dofs, eps_velocity) if len(b_dofs) else np.zeros((len(s_dofs), 0))
+        none = np.zeros((len(s_dofs), 0))
+        e_q = centred(set_qb, b_dofs, eps) if len(b_dofs) else none
+        e_v = centred(set_vb, b_dofs, eps_velocity) if len(b_dofs) else none
         d.qpos[:], d.qvel[:], d.ctrl[:] = q0, v0, u0
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, full)
@@ -251,10 +259,43 @@ def controlled_subsystem(
         ctrl=u0,
         meta={
             "scenario": scene.scenario.name,
-            "E": np.block([[zeros, zeros], [e_v, e_a]]),
-            "disturbance_names": [f"{j}_rate" for j in base] + [f"{j}_acc" for j in base],
+            "E": np.block([[zeros, zeros, zeros], [e_q, e_v, e_a]]),
+            "disturbance_names": list(base) + [f"{j}_rate" for j in base] + [f"{j}_acc" for j in base],
             "paper_names": list(PAPER_NAMES),
             "eps": eps,
             "eps_velocity": eps_velocity,
         },
     )
+
+
+def closed_loop_with_base(lin: Linearization, k: np.ndarray) -> dict[str, np.ndarray]:
+    """The loop closed by u = -K x_measured, where the platform's measured attitude and rate are
+    inertial (joint + base): dx/dt = A_cl x + G_angle theta_b + G_rate omega_b + G_acc alpha_b.
+
+    Returns A_cl and the three G matrices (columns: the mount's base joints, as in the disturbance
+    names), in the subsystem's joint-space state.
+    """
+    n = lin.A.shape[0] // 2
+    names = lin.meta["disturbance_names"]
+    nb = len(names) // 3
+    base = names[:nb]
+    e = lin.meta["E"]
+    # base joint -> the platform joint about the same axis (vertical motion has none)
+    axis_of = {"pitch": "platform_pitch", "tilt": "platform_roll"}
+    s_angle = np.zeros((2 * n, nb))
+    s_rate = np.zeros((2 * n, nb))
+    for col, joint in enumerate(base):
+        platform = axis_of.get(joint.rsplit("_", 1)[-1])
+        if platform is not None:
+            row = lin.joints.index(platform)
+            s_angle[row, col] = 1.0
+            s_rate[n + row, col] = 1.0
+    bk = lin.B @ k
+    return {
+        "A_cl": lin.A - bk,
+        "G_angle": e[:, :nb] - bk @ s_angle,
+        "G_rate": e[:, nb : 2 * nb] - bk @ s_rate,
+        "G_acc": e[:, 2 * nb :],
+        "S_rate": s_rate,
+        "base": np.array(base),
+    }

@@ -173,6 +173,111 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_linearize(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from gyromj import scenario as scenarios
+    from gyromj.controllers.feedback import load_weights
+    from gyromj.controllers.linearize import controlled_subsystem
+    from gyromj.controllers.lqr import describe_poles, design
+    from gyromj.model import build
+
+    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        if out.suffix not in (".npz", ".mat"):
+            raise ValueError(f"--out {out}: must end in .npz or .mat")
+        _check_writable(str(out), "--out")
+    if args.bode and not Path(args.bode).parent.exists():
+        raise ValueError(f"--bode {args.bode}: the folder {str(Path(args.bode).parent)!r} does not exist")
+    scene = build(s)
+    lin = controlled_subsystem(scene)
+    q, r, source = load_weights(scene)
+    gains = design(lin.A, lin.B, q, r, s.sim.ctrl_dt, s.control.design)
+    print(f"scenario {s.name}: {lin.A.shape[0]} states, {lin.B.shape[1]} inputs, {lin.meta['E'].shape[1]} disturbances")
+    print("  states:  " + ", ".join(lin.state_names))
+    print("  inputs:  " + ", ".join(lin.input_names))
+    print("  disturbances: " + (", ".join(lin.meta["disturbance_names"]) or "none (fixed base)"))
+    print("open-loop poles (continuous):")
+    print("\n".join(describe_poles(np.linalg.eigvals(lin.A))))
+    print(f"closed-loop poles, {gains.design} LQR, weights {source} (continuous, A - BK):")
+    print("\n".join(describe_poles(gains.poles_continuous)))
+    print(f"closed-loop poles sampled at {s.sim.ctrl_dt:g} s (spectral radius {gains.spectral_radius:.6f}):")
+    print("\n".join(describe_poles(gains.poles_sampled, sampled=True, ctrl_dt=s.sim.ctrl_dt)))
+    if out is not None:
+        arrays = {
+            "A": lin.A,
+            "B": lin.B,
+            "E": lin.meta["E"],
+            "K": gains.K,
+            "Q": gains.Q,
+            "R": gains.R,
+            "state_names": np.array(lin.state_names),
+            "input_names": np.array(lin.input_names),
+            "disturbance_names": np.array(lin.meta["disturbance_names"], dtype=str),
+            "paper_names": np.array(lin.meta["paper_names"]),
+            "operating_qpos": lin.qpos,
+            "operating_qvel": lin.qvel,
+            "operating_ctrl": lin.ctrl,
+            "ctrl_dt": np.array(s.sim.ctrl_dt),
+            "scenario": np.array(s.name),
+        }
+        if out.suffix == ".npz":
+            np.savez(out, **arrays)
+        else:
+            from scipy.io import savemat
+
+            savemat(out, arrays)
+        print(f"written to {out}")
+    if args.bode:
+        from gyromj.plots import plot_disturbance_rejection
+
+        if lin.meta["E"].shape[1] == 0:
+            raise ValueError("--bode: this scenario has a fixed base, so there is no base motion to reject")
+        for path in plot_disturbance_rejection(lin, gains, Path(args.bode)):
+            print(path)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from gyromj import scenario as scenarios
+    from gyromj.controllers.tune import GROUPS, tune, write_weights
+
+    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    if s.control.mode not in ("correction", "both"):
+        raise ValueError(f"gyromj tune: scenario {s.name!r} has control.mode {s.control.mode!r}; tuning needs the LQR")
+    try:
+        seeds = tuple(int(x) for x in args.seeds.split(","))
+    except ValueError:
+        raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    if args.evaluations < 1:
+        raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
+    out = _check_writable(args.out or f"{s.name}.weights.toml", "--out")
+    s = s.model_copy(update={"sim": s.sim.model_copy(update={"progress": False})})
+    print(f"tuning {s.name} on seeds {list(seeds)}, at most {args.evaluations} evaluations of {s.duration:g} s")
+    result = tune(s, seeds=seeds, max_evaluations=args.evaluations)
+    print(
+        f"initial weights: cost {result.initial.cost:.6g} (ITAE {result.initial.itae:.6g} rad s^2), "
+        f"settling {result.initial.settling_time_s:.3f} s"
+    )
+    print(
+        f"final weights:   cost {result.final.cost:.6g} (ITAE {result.final.itae:.6g} rad s^2), "
+        f"settling {result.final.settling_time_s:.3f} s"
+    )
+    print(
+        f"unseen seed {result.holdout_seed}: initial {result.holdout_initial.cost:.6g}, "
+        f"final {result.holdout_final.cost:.6g}"
+    )
+    print("group exponents: " + ", ".join(f"{g} {p:+.3f}" for g, p in zip(GROUPS, result.exponents)))
+    print("q = " + np.array2string(np.diag(result.q), precision=4, max_line_width=200))
+    print("r = " + np.array2string(np.diag(result.r), precision=4, max_line_width=200))
+    write_weights(result, out, s)
+    print(f"written to {out} (use it with --set control.weights={out})")
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     from gyromj.logread import describe, scan
 
@@ -255,6 +360,20 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("params", help="print the resolved parameter set with units and sources")
     scenario_args(p)
     p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("linearize", help="the engine's linear model of the gyro platform, its LQR and poles")
+    scenario_args(p)
+    p.add_argument("--out", metavar="FILE.npz|FILE.mat", help="export A, B, E, K, names and the operating point")
+    p.add_argument("--bode", metavar="DIR", help="draw the disturbance rejection (base rate to platform rate)")
+    p.set_defaults(func=cmd_linearize)
+
+    p = sub.add_parser("tune", help="search LQR weights on simulated runs, from the paper's initial ones")
+    scenario_args(p)
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each evaluation [s]")
+    p.add_argument("--seeds", default="0", metavar="N,N", help="training seeds (default 0)")
+    p.add_argument("--evaluations", type=int, default=60, metavar="N", help="most evaluations (default 60)")
+    p.add_argument("--out", metavar="FILE", help="weights file to write (default SCENARIO.weights.toml)")
+    p.set_defaults(func=cmd_tune, seed=None)
 
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
     p.add_argument("log", metavar="FILE.mcap")

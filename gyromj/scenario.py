@@ -91,6 +91,8 @@ def bundled_scenarios() -> list[BundledScenario]:
     """The scenarios shipped with the package, sorted by name."""
     found = []
     for path in sorted(_scenario_dir().glob("*.toml")):
+        if path.name.endswith(".weights.toml"):
+            continue  # the tuner's optimized weights, not a scenario
         raw = tomllib.loads(path.read_text())
         found.append(BundledScenario(path.stem, str(raw.get("description", "")), path))
     return found

@@ -29,9 +29,12 @@ def test_same_scenario_and_seed_give_identical_trajectories():
     assert np.array_equal(a, b)  # bit for bit
 
 
-@pytest.mark.skip(reason="no bundled scenario draws random numbers yet: the random road arrives with issue 5")
-def test_different_seeds_give_different_trajectories():
-    pass
+def test_different_seeds_give_different_trajectories_where_the_scenario_is_random():
+    # release draws sensor noise from its seed; the same seed twice is bit for bit the same
+    a = trajectory(scenario("duration=0.1", "seed=1", name="release"))
+    b = trajectory(scenario("duration=0.1", "seed=2", name="release"))
+    assert np.array_equal(a, trajectory(scenario("duration=0.1", "seed=1", name="release")))
+    assert not np.array_equal(a, b)
 
 
 def test_summary_json_has_the_stable_keys(tmp_path, capsys):

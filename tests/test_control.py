@@ -1,0 +1,112 @@
+"""The controller in closed loop: the paper's release and conical-scan results, modes, sensors, the
+linearize and tune commands."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.io import loadmat
+
+import gyromj
+from gyromj.cli import EXIT_BAD_INPUT, main
+from gyromj.controllers.feedback import PlatformController
+from gyromj.model import CORRECTION_MOTORS, build
+
+from helpers import scenario
+
+
+def summary(name: str, *overrides: str) -> dict:
+    return gyromj.run(scenario(*overrides, name=name)).summary
+
+
+@pytest.fixture(scope="module")
+def release_runs():
+    return {w: summary("release", f"control.weights='{w}'") for w in ("initial", "optimized")}
+
+
+def test_release_settles_three_times_faster_with_optimized_weights(release_runs):
+    initial, optimized = release_runs["initial"], release_runs["optimized"]
+    assert optimized["settled"]
+    # The initial weights leave the platform short of 2 % within the 5 s run (friction holds it), so
+    # their settling time is at least the run's length: the ratio is bounded by it.
+    assert optimized["settling_time_s"] <= initial["settling_time_s"] / 3
+    assert all(v == 0.0 for v in optimized["saturation_fraction"].values())
+    limits = {"platform": 5.0, "gyro": 0.5}
+    for motor, peak in optimized["max_abs_torque_nm"].items():
+        assert peak <= limits[motor.split("_")[0].rstrip("12")]  # unclipped command within the limit
+    assert set(optimized["max_abs_torque_nm"]) == set(CORRECTION_MOTORS)
+    for key in ("platform_rms_error_rad", "settling_time_s", "saturation_fraction", "lqr_spectral_radius"):
+        assert key in optimized
+
+
+def test_conical_scan_tracks_the_cone():
+    nominal = summary("conical-scan")
+    mismatched = summary("conical-scan", "control.model_inertia_error=0.1")
+    assert nominal["tracking_error_rel"] < 0.02  # after the first 0.5 s, below 2 % of the half-angle
+    assert mismatched["tracking_error_rel"] < 0.05  # every inertia of the controller's model 10 % off
+
+
+def test_modes_switch_the_two_terms():
+    s = scenario("duration=0.05", name="release")
+    for mode, ff_zero, corr_zero in (("none", True, True), ("feedforward", False, True), ("correction", True, False)):
+        scene = build(s.model_copy(update={"control": s.control.model_copy(update={"mode": mode})}))
+        d = scene.make_data()
+        if mode == "none":
+            assert gyromj.run(scene.scenario, scene=scene).summary.get("control_mode") is None
+            continue
+        controller = PlatformController(scene)
+        controller(scene.model, d)
+        assert np.all(scene.control.feedforward == 0) == ff_zero
+        assert np.all(scene.control.correction == 0) == corr_zero
+
+
+def test_the_controller_reads_sensors_with_their_noise():
+    quiet = scenario("duration=0.3", "control.angle_noise=0.0", "control.rate_noise=0.0", name="release")
+    noisy = scenario("duration=0.3", name="release")
+    a, b = gyromj.run(quiet).data.qpos, gyromj.run(noisy).data.qpos
+    assert not np.array_equal(a, b)
+    biased = scenario("duration=0.3", "control.angle_noise=0.0", "control.rate_noise=0.0", "control.angle_bias=0.001",
+                      name="release")  # fmt: skip
+    held = gyromj.run(biased)
+    assert not np.array_equal(held.data.qpos, a)
+
+
+def test_bad_control_settings_are_clear_errors(tmp_path, capsys):
+    assert main(["run", "bump", "--no-log", "--set", "control.mode=fast"]) == EXIT_BAD_INPUT
+    assert "control.mode" in capsys.readouterr().err
+    assert main(["run", "bump", "--no-log", "--set", "control.mode=both", "--set", "control.weights=optimized"]) == 2
+    assert "no optimized weights for scenario 'bump'" in capsys.readouterr().err
+    broken = tmp_path / "w.toml"
+    broken.write_text("q = [1, 2]\nr = [1]\n")
+    assert main(["run", "release", "--no-log", "--duration", "0.01", "--set", f"control.weights='{broken}'"]) == 2
+    assert "q must have 14 entries" in capsys.readouterr().err
+
+
+def test_linearize_exports_the_model_with_names_and_prints_the_poles(tmp_path, capsys):
+    assert main(["linearize", "rest", "--out", str(tmp_path / "m.npz"), "--bode", str(tmp_path / "bode")]) == 0
+    printed = capsys.readouterr().out
+    assert "closed-loop poles sampled at 0.001 s" in printed and "194.4 Hz" in printed
+    data = np.load(tmp_path / "m.npz")
+    assert data["A"].shape == (14, 14) and data["B"].shape == (14, 7) and data["E"].shape == (14, 9)
+    assert list(data["input_names"]) == list(CORRECTION_MOTORS)
+    assert "platform_pitch_rate" in list(data["state_names"]) and "pedestal_tilt_acc" in list(data["disturbance_names"])
+    assert sorted(p.name for p in (tmp_path / "bode").glob("*.png")) == [
+        "rejection_platform_pitch.png", "rejection_platform_roll.png"
+    ]  # fmt: skip
+    assert main(["linearize", "rest", "--out", str(tmp_path / "m.mat")]) == 0
+    mat = loadmat(tmp_path / "m.mat")
+    np.testing.assert_allclose(mat["A"], data["A"])
+    assert main(["linearize", "rest", "--out", str(tmp_path / "m.csv")]) == EXIT_BAD_INPUT
+    assert main(["linearize", "release", "--bode", str(tmp_path / "b2")]) == EXIT_BAD_INPUT
+    assert "fixed base" in capsys.readouterr().err
+
+
+def test_tune_writes_weights_a_scenario_can_name(tmp_path, capsys):
+    out = tmp_path / "w.weights.toml"
+    args = ["tune", "release", "--duration", "0.3", "--evaluations", "3", "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "initial weights: cost" in printed and "unseen seed 1" in printed
+    assert main(["run", "release", "--no-log", "--duration", "0.1", "--set", f"control.weights='{out}'"]) == 0
+    assert main(["tune", "bump"]) == EXIT_BAD_INPUT  # no LQR in that scenario
+    assert "tuning needs the LQR" in capsys.readouterr().err
