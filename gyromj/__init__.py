@@ -8,6 +8,7 @@ The notebook API::
     scene = gyromj.build(scenario)          # compiled MjModel + operating point
     result = gyromj.run(scenario)           # headless run, returns a RunResult (summary, final state)
     sys = gyromj.linearize(scene)           # control.StateSpace of the engine's linearisation
+    plant = gyromj.linearize_platform(scene)  # the gyro platform on a prescribed base (the LQR's model)
 """
 
 from gyromj.model import Scene, build
@@ -27,8 +28,29 @@ def linearize(scene: Scene | Scenario, **options):
     return engine_linearization(scene, **options).statespace()
 
 
+def linearize_platform(scene: Scene | Scenario):
+    """The gyro platform's model on a base with prescribed motion (the paper's, used for the LQR) as a
+    ``control.StateSpace``: states gyro gimbal and platform angles and rates (14), inputs the seven
+    correction motors followed by the base motion (angles, rates, accelerations of the mount's joints)."""
+    import control
+    import numpy as np
+
+    from gyromj.controllers.linearize import controlled_subsystem
+
+    if isinstance(scene, Scenario):
+        scene = build(scene)
+    lin = controlled_subsystem(scene)
+    b = np.hstack([lin.B, lin.meta["E"]])
+    n = lin.A.shape[0]
+    return control.ss(
+        lin.A, b, np.eye(n), np.zeros((n, b.shape[1])),
+        states=lin.state_names, inputs=lin.input_names + lin.meta["disturbance_names"], outputs=lin.state_names,
+    )  # fmt: skip
+
+
 __all__ = [
     "linearize",
+    "linearize_platform",
     "ConfigError",
     "PhysicsError",
     "RunResult",

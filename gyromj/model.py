@@ -52,6 +52,8 @@ LAUNCHER_JOINTS = (
     "turret_tilt",
     *(f"{m}_rail" for m in MISSILES),
 )
+# Held still while the pedestal's pitch and tilt are driven (excitation.kind = "pedestal").
+EXCITATION_HELD = tuple(j for j in LAUNCHER_JOINTS if j not in ("pedestal_pitch", "pedestal_tilt"))
 OPERATING_POINT = "operating_point"
 
 
@@ -399,7 +401,8 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     """Compile the scene and add its named operating point: the launcher at static equilibrium, the
     platform at its initial angles, and the rotors at n_g with their spin motors commanding n_g.
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
-    locked = tuple(lock) + tuple(j for j in LAUNCHER_JOINTS if s.fixed_base and j not in lock)
+    held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
+    locked = tuple(lock) + tuple(j for j in held if j not in lock)
     spec = build_spec(s, locked)
     model = compile_spec(spec)
     data = mujoco.MjData(model)

@@ -215,6 +215,33 @@ class Platform(Section):
 
 
 # --------------------------------------------------------------------------------------------------
+# Kinematic excitation of the pedestal
+# --------------------------------------------------------------------------------------------------
+
+
+class Excitation(Section):
+    """Prescribed pedestal motion (the paper's kinematic excitation, Figs. 17-18).
+
+    With kind = "pedestal" the vehicle, the turret (rigid on the pedestal) and the missiles are held and
+    the pedestal's pitch and tilt follow band-limited random angular accelerations: sums of sinusoids
+    of random frequency in the band and random phase (from the seed), scaled to the stated standard
+    deviations. The pedestal is driven by inverse dynamics with a stiff correction, once per control
+    period; the summary reports the standard deviations it actually reached.
+    """
+
+    kind: Literal["none", "pedestal"] = q("none", "-", "none, or the prescribed random pedestal motion")
+    pitch_acc_std: float = q(11.5348, "rad/s^2", "P: the paper's pedestal pitch figure (§3)", ge=0)
+    tilt_acc_std: float = q(7.9355, "rad/s^2", "P: the paper's pedestal tilt figure (§3)", ge=0)
+    band: list[Positive] = qv(
+        [4.0, 16.0], "Hz", "estimate: the mount and wheel-hop band (domain.md §2, 8-15 Hz) widened", n=2
+    )
+    components: int = q(40, "-", "sinusoids per axis", ge=1, le=1000)
+    tracking_frequency: float = q(
+        5.0, "Hz", "bandwidth of the drive's correction of angle drift (slow: drift only)", gt=0
+    )
+
+
+# --------------------------------------------------------------------------------------------------
 # Control
 # --------------------------------------------------------------------------------------------------
 
@@ -232,7 +259,12 @@ class Control(Section):
     design: Literal["discrete", "continuous", "paper"] = q(
         "discrete", "-", "LQR on the ZOH discretisation (default), continuous CARE, or the paper's (5.6)"
     )
-    weights: str = q("initial", "-", "initial (rule 5.7), optimized (from `gyromj tune`), or a weights file path")
+    weights: str = q(
+        "initial",
+        "-",
+        "initial (rule 5.7), optimized (SCENARIO.weights.toml from `gyromj tune`), or a weights file (in a "
+        "scenario file: relative to its folder)",
+    )
     gyro_angle_max: float = q(0.35, "rad", "x_max of the gyro gimbal angles: their stops (gyro.gimbal_range)", gt=0)
     gyro_rate_max: float = q(
         1.0, "rad/s", "x_max of the gyro gimbal rates: about the precession rate at the torquer limit, M/H", gt=0

@@ -18,6 +18,7 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from gyromj.parameters import (
     Control,
+    Excitation,
     Gyro,
     Missiles,
     Pedestal,
@@ -55,6 +56,7 @@ class Scenario(Section):
     gyro1: Gyro = Field(default_factory=Gyro)
     gyro2: Gyro = Field(default_factory=Gyro)
     control: Control = Field(default_factory=Control)
+    excitation: Excitation = Field(default_factory=Excitation)
 
     @model_validator(mode="after")
     def _control_period_is_whole_multiple(self) -> Scenario:
@@ -64,6 +66,13 @@ class Scenario(Section):
                 f"sim.ctrl_dt must be a whole multiple of sim.timestep ({self.sim.timestep:g} s), "
                 f"got {self.sim.ctrl_dt:g} s (ratio {ratio:.6g})"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _band_is_ordered(self) -> Scenario:
+        low, high = self.excitation.band
+        if not low < high:
+            raise ValueError(f"excitation.band must be [low, high] with low < high, got {self.excitation.band}")
         return self
 
     @property
@@ -122,6 +131,11 @@ def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str,
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
     raw.setdefault("name", path.stem)
+    weights = raw.get("control", {}).get("weights") if isinstance(raw.get("control"), dict) else None
+    if isinstance(weights, str) and weights not in ("initial", "optimized") and not Path(weights).is_absolute():
+        beside = path.parent / weights  # a weights file named in a scenario file lies beside it
+        if beside.is_file():
+            raw["control"]["weights"] = str(beside)
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(raw, key, value)

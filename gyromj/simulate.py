@@ -198,6 +198,11 @@ def run(
     steps = scenario.steps_per_control
     n_control = math.ceil(round(duration / scenario.sim.ctrl_dt, 9))
     road = RoadDriver(scene)
+    excitation = None
+    if scenario.excitation.kind == "pedestal":
+        from gyromj.excitation import PedestalExcitation
+
+        excitation = PedestalExcitation(scene, d)
     peaks = Peaks(scene, d)
     progress = Progress(duration, scenario.sim.progress)
     seen = d.warning.number.copy()
@@ -210,6 +215,8 @@ def run(
             break
         mujoco.mj_forward(m, d)
         road(d)
+        if excitation is not None:
+            excitation(d)
         if controller is not None:
             controller(m, d)
         for observe in observers:
@@ -233,4 +240,6 @@ def run(
     }
     if hasattr(controller, "summary"):
         summary.update(controller.summary())
+    if excitation is not None:
+        summary.update(excitation.summary())
     return RunResult(summary=summary, scene=scene, data=d, interrupted=interrupted)

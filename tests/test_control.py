@@ -108,5 +108,18 @@ def test_tune_writes_weights_a_scenario_can_name(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "initial weights: cost" in printed and "unseen seed 1" in printed
     assert main(["run", "release", "--no-log", "--duration", "0.1", "--set", f"control.weights='{out}'"]) == 0
-    assert main(["tune", "bump"]) == EXIT_BAD_INPUT  # no LQR in that scenario
+    assert main(["tune", "rest"]) == EXIT_BAD_INPUT  # no LQR in that scenario
     assert "tuning needs the LQR" in capsys.readouterr().err
+
+
+def test_corrective_control_lowers_the_error_under_pedestal_excitation_tenfold():
+    runs = {
+        mode: summary("pedestal-excitation", "duration=3.0", f"control.mode='{mode}'")
+        for mode in ("feedforward", "both")
+    }
+    ratio = runs["feedforward"]["platform_rms_error_rad"] / runs["both"]["platform_rms_error_rad"]
+    assert ratio >= 10.0  # at least 20 dB, same seed
+    # the drive reaches the paper's pedestal figures (within 5 %: the drift correction adds a little)
+    reached = runs["both"]["pedestal_acc_std_rad_s2"]
+    assert reached["pitch"] == pytest.approx(11.5348, rel=0.05)
+    assert reached["tilt"] == pytest.approx(7.9355, rel=0.05)

@@ -60,3 +60,10 @@ def test_api_returns_a_named_statespace_without_the_spin_states():
         "platform_yaw", "platform_pitch", "platform_roll", "gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"
     ]  # fmt: skip
     assert sys.nstates == 2 * 24 and sys.isctime()
+
+
+def test_platform_model_api_has_motors_then_base_motion_as_inputs():
+    plant = gyromj.linearize_platform(scenario())
+    assert plant.nstates == 14 and plant.ninputs == 7 + 9
+    assert plant.input_labels[:3] == ["platform_yaw", "platform_pitch", "platform_roll"]
+    assert "pedestal_pitch_rate" in plant.input_labels

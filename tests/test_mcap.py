@@ -22,7 +22,7 @@ import gyromj
 from gyromj.cli import EXIT_BAD_INPUT, main
 from gyromj.logread import message_class, scan
 from gyromj.mcaplog import EPOCH_NS, FLUSH_EVERY_S, McapLog
-from gyromj.model import build
+from gyromj.model import CORRECTION_MOTORS, build
 
 from helpers import scenario
 
@@ -48,6 +48,8 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
                 "pedestal_angacc": d.sensor("pedestal_angacc").data.copy(),
                 "force": d.actuator_force.copy(),
                 "road": d.mocap_pos[:, 2].copy(),
+                "feedforward": sc.control.feedforward.copy(),
+                "correction": sc.control.correction.copy(),
             }
         )
 
@@ -95,7 +97,12 @@ def test_round_trip_matches_the_simulation_state(bump_log):
             assert body["gyro2_spin_rate"] == v[m.joint("gyro2_spin").dofadr[0]]
         elif channel.topic == "/motors/torque":
             assert body["platform_roll"]["applied"] == st["force"][m.actuator("platform_roll").id]
-            assert body["gyro2_inner"]["feedforward"] == 0.0  # no controller in this run
+            k = CORRECTION_MOTORS.index("gyro2_inner")
+            assert body["gyro2_inner"]["feedforward"] == st["feedforward"][k]
+            assert body["gyro2_inner"]["correction"] == st["correction"][k]
+            assert body["platform_pitch"]["command"] == pytest.approx(
+                st["feedforward"][1] + st["correction"][1], abs=1e-15
+            )
         elif channel.topic == "/launcher/state":
             assert body["pedestal"]["pitch"] == q[m.joint("pedestal_pitch").qposadr[0]]
             assert body["pedestal"]["pitch_acc"] == st["pedestal_angacc"][1]
