@@ -241,6 +241,7 @@ class PlatformController:
     def summary(self) -> dict[str, Any]:
         """The control figures of the run (stable keys of --summary-json)."""
         n = max(self.periods, 1)
+        displaced = (self.initial_error or 0.0) >= 1e-3
         out: dict[str, Any] = {
             "control_mode": self.mode,
             "lqr_design": self.gains.design,
@@ -248,12 +249,13 @@ class PlatformController:
             "lqr_spectral_radius": self.gains.spectral_radius,
             "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
             "platform_itae_rad_s2": self.itae,
-            # to 2 % of the initial displacement; a run that never settles reports its length, settled false
-            "settling_time_s": self.last_unsettled if self.initial_error else 0.0,
-            "settled": bool(self.initial_error) and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
+            # to 2 % of the initial displacement (None without one of at least 1 mrad); a run that never
+            # settles reports its length, with settled false
+            "settling_time_s": self.last_unsettled if displaced else None,
+            "settled": displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
             "max_abs_torque_nm": {a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
             "saturation_fraction": {a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
         }
-        if self.cone is not None:  # the largest attitude error after 0.5 s over the cone's half-angle
-            out["tracking_error_rel"] = self.tracking_peak / self.cone[0]
+        # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
+        out["tracking_error_rel"] = self.tracking_peak / self.cone[0] if self.cone is not None else None
         return out

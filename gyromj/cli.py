@@ -36,6 +36,20 @@ def _print_summary(summary: dict) -> None:
     print("  peak angles [mrad]: " + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in angles.items()))
     torques = summary["peak_torque_nm"]
     print("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in torques.items()))
+    if "control_mode" in summary:
+        settle = summary["settling_time_s"]
+        line = f"  control {summary['control_mode']} ({summary['lqr_design']} LQR, weights {summary['lqr_weights']}): "
+        line += f"platform rms error {1e3 * summary['platform_rms_error_rad']:.3g} mrad"
+        if settle is not None:
+            line += f", settling {settle:.3f} s" + ("" if summary["settled"] else " (not settled)")
+        if summary["tracking_error_rel"] is not None:
+            line += f", tracking error {100 * summary['tracking_error_rel']:.2f} % of the cone"
+        saturated = {k: v for k, v in summary["saturation_fraction"].items() if v > 0}
+        line += f", saturated: {saturated or 'never'}"
+        print(line)
+    if "pedestal_acc_std_rad_s2" in summary:
+        acc = summary["pedestal_acc_std_rad_s2"]
+        print(f"  pedestal angular acceleration std: pitch {acc['pitch']:.4g}, tilt {acc['tilt']:.4g} rad/s^2")
 
 
 def _check_writable(path: str, flag: str) -> Path:

@@ -41,7 +41,7 @@ def test_release_settles_three_times_faster_with_optimized_weights(release_runs)
 
 def test_conical_scan_tracks_the_cone():
     nominal = summary("conical-scan")
-    mismatched = summary("conical-scan", "control.model_inertia_error=0.1")
+    mismatched = summary("conical-scan-mismatch")
     assert nominal["tracking_error_rel"] < 0.02  # after the first 0.5 s, below 2 % of the half-angle
     assert mismatched["tracking_error_rel"] < 0.05  # every inertia of the controller's model 10 % off
 
@@ -123,3 +123,16 @@ def test_corrective_control_lowers_the_error_under_pedestal_excitation_tenfold()
     reached = runs["both"]["pedestal_acc_std_rad_s2"]
     assert reached["pitch"] == pytest.approx(11.5348, rel=0.05)
     assert reached["tilt"] == pytest.approx(7.9355, rel=0.05)
+
+
+def test_the_bundled_optimized_weights_beat_the_initial_ones_on_an_unseen_seed():
+    from gyromj.controllers.feedback import load_weights, state_limits
+    from gyromj.controllers.lqr import initial_weights
+    from gyromj.controllers.tune import evaluate
+
+    s = scenario("duration=2.0", name="release")  # the tuner's evaluation length; seed 0 trained
+    scene = build(s.model_copy(update={"control": s.control.model_copy(update={"weights": "optimized"})}))
+    q, r, _ = load_weights(scene)
+    q0, r0 = initial_weights(*state_limits(scene))
+    unseen = 7
+    assert evaluate(s, q, r, unseen).cost < evaluate(s, q0, r0, unseen).cost / 10
