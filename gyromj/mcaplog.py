@@ -1,7 +1,7 @@
 """MCAP logs of a run that open well in Foxglove: 3D view of the mechanism, typed signal channels.
 
 Written with foxglove-sdk (zstd chunks, full index and statistics), streamed as the run goes by a
-writer thread, the chunk ended every half simulated second so that a killed process loses less than
+writer process, the chunk ended every half simulated second so that a killed process loses less than
 one second. One clock: every
 ``log_time``, ``publish_time`` and message ``timestamp`` is ``EPOCH_NS`` plus the simulated time.
 
@@ -26,11 +26,11 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 import platform as host
-import queue
+import signal
 import subprocess
-import threading
 import time
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -51,12 +51,12 @@ from gyromj.signals import TOPICS, Signals
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
 INDICATOR_RATIO = 200
 DEFAULT_TF_RATE_HZ = 50.0
-# Chunks end every FLUSH_EVERY_S of simulated time; with the writer's lag (BLOCK_ROWS x QUEUE_BLOCKS
-# samples, 0.25 s at the default 1 kHz), a killed run loses less than one simulated second.
+# Chunks end every FLUSH_EVERY_S of simulated time; with the writer's lag (about a block of BLOCK_ROWS
+# samples in the pipe and one being filled, 0.1 s at the default 1 kHz), a killed run loses less than
+# one simulated second.
 FLUSH_EVERY_S = 0.5
 BLOCK_ROWS = 50
 BLOCK_TF = 50
-QUEUE_BLOCKS = 4
 METADATA_RUN = "gyromj.run"
 METADATA_PARAMETERS = "gyromj.parameters"
 METADATA_SUMMARY = "gyromj.summary"
@@ -285,8 +285,124 @@ def _road_entity(scene: Scene, stamp: fm.Timestamp) -> fm.SceneEntity:
     return fm.SceneEntity(timestamp=stamp, frame_id="road", id="road", frame_locked=True, cubes=[ground], lines=lines)
 
 
+class _Writer:
+    """Owns the MCAP file (and the live server): runs in the writer process, encodes and writes blocks."""
+
+    def __init__(self, setup: dict[str, Any]):
+        scene = Scene(scenario=setup["scenario"], spec=None, model=setup["model"])  # type: ignore[arg-type]
+        self.signal_every, self.tf_every = setup["signal_every"], setup["tf_every"]
+        self.context = foxglove.Context()
+        self.writer = foxglove.open_mcap(
+            setup["path"],
+            allow_overwrite=True,
+            context=self.context,
+            writer_options=MCAPWriteOptions(compression_threads=0),
+        )
+        self.server = None
+        if setup["live"]:
+            self.server = foxglove.start_server(
+                name="gyromj", host="127.0.0.1", port=setup["live_port"], context=self.context
+            )
+        self.signals = Signals(scene)
+        self.tree = TransformTree(scene)
+        self.tf = FrameTransformsChannel("/tf", context=self.context)
+        scene_channel = SceneUpdateChannel("/scene", context=self.context)
+        self.layouts = {topic: MessageLayout(name, tree) for topic, (name, tree) in TOPICS.items()}
+        schema_data = file_descriptor_set(list(self.layouts.values()))
+        self.channels = {
+            topic: foxglove.Channel(
+                topic,
+                schema=foxglove.Schema(name=layout.full_name, encoding="protobuf", data=schema_data),
+                message_encoding="protobuf",
+                context=self.context,
+            )
+            for topic, layout in self.layouts.items()
+        }
+        self.next_flush = FLUSH_EVERY_S
+        for name, record in setup["metadata"].items():
+            self.writer.write_metadata(name, record)
+        t0 = sim_ns(0.0)
+        for name, media_type, data in setup["attachments"]:
+            self.writer.attach(log_time=t0, create_time=t0, name=name, media_type=media_type, data=data)
+        scene_channel.log(scene_update(scene, t0), log_time=t0)
+
+    def write_block(self, rows: np.ndarray, snaps: list) -> None:
+        """Encode and write one block in time order, ending a chunk every FLUSH_EVERY_S."""
+        payloads = {}
+        if len(rows):
+            columns = self.signals.columns(rows)
+            for topic, layout in self.layouts.items():
+                fields = columns[topic]
+                payloads[topic] = layout.encode(np.column_stack([fields[name] for name in layout.fields]))
+        events = [(t, 0, i) for i, t in enumerate(rows[:, 0].tolist())]
+        events += [(snap[0], 1, snap) for snap in snaps]
+        events.sort(key=lambda e: (e[0], e[1]))
+        for t, kind, item in events:
+            if t >= self.next_flush - 1e-9:  # end the chunk: bounds what a killed run loses
+                self.writer.flush()
+                self.next_flush = (math.floor((t + 1e-9) / FLUSH_EVERY_S) + 1) * FLUSH_EVERY_S
+            t_ns = sim_ns(t)
+            if kind == 0:
+                stamp = timestamp_field(t_ns)
+                for topic, channel in self.channels.items():
+                    channel.log(stamp + payloads[topic][item].tobytes(), log_time=t_ns)
+            else:
+                self.tf.log(self.tree.message(item, t_ns), log_time=t_ns)
+
+    def close(self, summary: dict[str, str] | None) -> None:
+        if summary:
+            self.writer.write_metadata(METADATA_SUMMARY, summary)
+        self.writer.close()
+        if self.server is not None:
+            self.server.stop()
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel kill this process when its parent dies (as a thread would die)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # elsewhere the parent's death ends the pipe, and the loop below ends with it
+
+
+def _writer_main(conn, setup: dict[str, Any]) -> None:
+    """The writer process: Ctrl-C and SIGTERM are the run's to handle; it closes on the run's word."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _die_with_parent()
+    try:
+        writer = _Writer(setup)
+    except BaseException as exc:  # noqa: BLE001 - reported to the run, which raises it
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", None))
+    while True:
+        try:
+            kind, payload = conn.recv()
+        except EOFError:  # the run died without closing: leave the file as a crash would
+            os._exit(1)
+        try:
+            if kind == "block":
+                writer.write_block(*payload)
+            elif kind == "close":
+                writer.close(payload)
+                conn.send(("closed", None))
+                return
+        except BaseException as exc:  # noqa: BLE001
+            conn.send(("error", f"{type(exc).__name__}: {exc}"))
+            return
+
+
 class McapLog:
     """An observer of the run loop that streams the run into an MCAP file (and, with live, to Foxglove).
+
+    The run loop only copies each control period's raw values (Signals.gather, TransformTree.snapshot);
+    a writer process, which owns the file, encodes and writes them in blocks of BLOCK_ROWS samples while
+    MuJoCo steps. A process rather than a thread: a writer thread's Python work competes with the
+    controller's for the GIL (measured: +17 % on the stabilised run against +3 % for the copying alone).
+    The pipe between them holds about one block, so the log lags the run by ~0.1 s.
 
     signal_every / tf_every: log the signals / transforms every that many control periods.
     """
@@ -311,84 +427,69 @@ class McapLog:
         ctrl_hz = 1.0 / scene.scenario.sim.ctrl_dt
         self.signal_every = signal_every
         self.tf_every = tf_every if tf_every is not None else max(1, round(ctrl_hz / DEFAULT_TF_RATE_HZ))
-        self.context = foxglove.Context()
-        self.writer = foxglove.open_mcap(
-            str(self.writing),
-            allow_overwrite=True,
-            context=self.context,
-            writer_options=MCAPWriteOptions(compression_threads=0),
-        )
-        self.server = None
-        if live:
-            self.server = foxglove.start_server(name="gyromj", host="127.0.0.1", port=live_port, context=self.context)
         self.signals = Signals(scene)
         self.tree = TransformTree(scene)
-        self.tf = FrameTransformsChannel("/tf", context=self.context)
-        self.scene_channel = SceneUpdateChannel("/scene", context=self.context)
-        self.layouts = {topic: MessageLayout(name, tree) for topic, (name, tree) in TOPICS.items()}
-        schema_data = file_descriptor_set(list(self.layouts.values()))
-        self.channels = {
-            topic: foxglove.Channel(
-                topic,
-                schema=foxglove.Schema(name=layout.full_name, encoding="protobuf", data=schema_data),
-                message_encoding="protobuf",
-                context=self.context,
-            )
-            for topic, layout in self.layouts.items()
-        }
-        self.count = 0
-        self.next_flush = FLUSH_EVERY_S
-        self.last_time = 0.0
-        self.closed = False
-        self._write_header(scenario_source)
-        self.scene_channel.log(scene_update(scene, sim_ns(0.0)), log_time=sim_ns(0.0))
-        # The run loop only copies raw values (Signals.gather, TransformTree.snapshot); a writer thread
-        # encodes and writes them while MuJoCo steps (mj_step releases the GIL), in blocks of BLOCK_ROWS
-        # samples with at most QUEUE_BLOCKS waiting: the log lags the simulation by at most ~0.25 s.
         self.rows = np.empty((BLOCK_ROWS, self.signals.width))
         self.filled = 0
         self.tf_snaps: list = []
-        self.failure: BaseException | None = None
-        self.queue: queue.Queue = queue.Queue(maxsize=QUEUE_BLOCKS)
-        self.thread = threading.Thread(target=self._write_blocks, name="gyromj-mcap-writer", daemon=True)
-        self.thread.start()
+        self.count = 0
+        self.last_time = 0.0
+        self.closed = False
+        setup = {
+            "model": scene.model,
+            "scenario": scene.scenario,
+            "path": str(self.writing),
+            "signal_every": self.signal_every,
+            "tf_every": self.tf_every,
+            "live": live,
+            "live_port": live_port,
+            "metadata": self._metadata(),
+            "attachments": self._attachments(scenario_source),
+        }
+        context = multiprocessing.get_context("spawn")
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_writer_main, args=(child, setup), name="gyromj-mcap-writer")
+        self.process.start()
+        child.close()
+        self._expect("ready")
 
-    def _write_header(self, scenario_source: str) -> None:
+    def _expect(self, word: str) -> None:
+        try:
+            kind, detail = self.conn.recv()
+        except EOFError:
+            kind, detail = "error", f"the writer process ended (exit code {self.process.exitcode})"
+        if kind != word:
+            self.closed = True
+            raise RuntimeError(f"MCAP writer for {self.path}: {detail}")
+
+    def _metadata(self) -> dict[str, dict[str, str]]:
         s = self.scene.scenario
-        self.writer.write_metadata(
-            METADATA_RUN,
-            {
-                "scenario": s.name,
-                "seed": str(s.seed),
-                "gyromj_version": importlib_metadata.version("gyromj"),
-                "mujoco_version": mujoco.__version__,
-                "foxglove_sdk_version": importlib_metadata.version("foxglove-sdk"),
-                "git_commit": git_commit(),
-                "python": host.python_version(),
-                "epoch_ns": str(EPOCH_NS),
-                "sim_timestep_s": repr(s.sim.timestep),
-                "ctrl_dt_s": repr(s.sim.ctrl_dt),
-                "signal_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.signal_every)),
-                "tf_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.tf_every)),
-            },
-        )
-        self.writer.write_metadata(METADATA_PARAMETERS, {k: json.dumps(v) for k, v in s.flat().items()})
-        t0 = sim_ns(0.0)
-        self.writer.attach(
-            log_time=t0,
-            create_time=t0,
-            name=ATTACHMENT_SCENARIO,
-            media_type="application/toml",
-            data=scenario_source.encode(),
-        )
+        run = {
+            "scenario": s.name,
+            "seed": str(s.seed),
+            "gyromj_version": importlib_metadata.version("gyromj"),
+            "mujoco_version": mujoco.__version__,
+            "foxglove_sdk_version": importlib_metadata.version("foxglove-sdk"),
+            "git_commit": git_commit(),
+            "python": host.python_version(),
+            "epoch_ns": str(EPOCH_NS),
+            "sim_timestep_s": repr(s.sim.timestep),
+            "ctrl_dt_s": repr(s.sim.ctrl_dt),
+            "signal_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.signal_every)),
+            "tf_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.tf_every)),
+        }
+        return {METADATA_RUN: run, METADATA_PARAMETERS: {k: json.dumps(v) for k, v in s.flat().items()}}
+
+    def _attachments(self, scenario_source: str) -> list[tuple[str, str, bytes]]:
         with quiet_empty_prefix():
             scene_xml = self.scene.spec.to_xml()
-        self.writer.attach(
-            log_time=t0, create_time=t0, name=ATTACHMENT_SCENE, media_type="application/xml", data=scene_xml.encode()
-        )
+        return [
+            (ATTACHMENT_SCENARIO, "application/toml", scenario_source.encode()),
+            (ATTACHMENT_SCENE, "application/xml", scene_xml.encode()),
+        ]
 
     def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
-        """Observer: copy this control period's raw values; the writer thread encodes and writes them."""
+        """Observer: copy this control period's raw values; the writer process encodes and writes them."""
         if self.count % self.signal_every == 0:
             self.signals.gather(d, self.rows[self.filled])
             self.filled += 1
@@ -400,61 +501,27 @@ class McapLog:
             self._hand_over()
 
     def _hand_over(self) -> None:
-        if self.failure is not None:
-            raise RuntimeError(f"MCAP writer failed: {self.failure!r}") from self.failure
-        self.queue.put((self.rows[: self.filled].copy(), self.tf_snaps))  # blocks when the writer lags
+        if self.conn.poll():  # between ready and closed the writer speaks only to report a failure
+            self._expect("nothing")
+        self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))  # waits if it lags
         self.filled = 0
         self.tf_snaps = []
-
-    def _write_blocks(self) -> None:
-        """The writer thread: encode and write blocks in time order, ending a chunk every FLUSH_EVERY_S."""
-        try:
-            while (block := self.queue.get()) is not None:
-                rows, snaps = block
-                payloads = {}
-                if len(rows):
-                    columns = self.signals.columns(rows)
-                    for topic, layout in self.layouts.items():
-                        fields = columns[topic]
-                        values = np.column_stack([fields[name] for name in layout.fields])
-                        payloads[topic] = layout.encode(values)
-                events = [(t, 0, i) for i, t in enumerate(rows[:, 0].tolist())]
-                events += [(snap[0], 1, snap) for snap in snaps]
-                events.sort(key=lambda e: (e[0], e[1]))
-                for t, kind, item in events:
-                    if t >= self.next_flush - 1e-9:  # end the chunk: bounds what a killed run loses
-                        self.writer.flush()
-                        self.next_flush = (math.floor((t + 1e-9) / FLUSH_EVERY_S) + 1) * FLUSH_EVERY_S
-                    t_ns = sim_ns(t)
-                    if kind == 0:
-                        stamp = timestamp_field(t_ns)
-                        for topic, channel in self.channels.items():
-                            channel.log(stamp + payloads[topic][item].tobytes(), log_time=t_ns)
-                    else:
-                        self.tf.log(self.tree.message(item, t_ns), log_time=t_ns)
-                    time.sleep(0)  # hand the GIL back: the simulation thread never waits on a whole block
-        except BaseException as exc:  # reported to the run loop at its next hand-over, or at close
-            self.failure = exc
-            while self.queue.get() is not None:  # keep draining so that the run loop never blocks
-                pass
 
     def close(self, summary: dict[str, Any] | None = None) -> None:
         if self.closed:
             return
         self.closed = True
-        if self.filled or self.tf_snaps:
-            self.queue.put((self.rows[: self.filled].copy(), self.tf_snaps))
-        self.queue.put(None)
-        self.thread.join()
-        if summary is not None:
-            self.writer.write_metadata(METADATA_SUMMARY, {k: json.dumps(v) for k, v in summary.items()})
-        self.writer.close()
-        if self.server is not None:
-            self.server.stop()
+        try:
+            if self.filled or self.tf_snaps:
+                self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))
+            record = {k: json.dumps(v) for k, v in summary.items()} if summary is not None else None
+            self.conn.send(("close", record))
+            self._expect("closed")
+        finally:
+            self.process.join(timeout=60)
+            self.conn.close()
         if self.writing != self.path:
             os.replace(self.writing, self.path)
-        if self.failure is not None:
-            raise RuntimeError(f"MCAP writer failed: {self.failure!r}") from self.failure
 
 
 __all__ = ["McapLog", "LogPathError", "default_log_path", "check_output_path", "EPOCH_NS", "sim_ns", "CORNERS"]

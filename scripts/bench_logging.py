@@ -5,12 +5,13 @@
 Runs the two cases in adjacent pairs (logged, bare), so that the load of a shared machine hits both
 alike, and prints: the best and median wall time of each; the median of the pairs' ratios; and where
 the logging work goes: the observer's share of the simulation thread (copying raw values) and the CPU
-time of the writer thread (encoding, compression, writing), which runs beside MuJoCo's stepping.
+time of the writer process (encoding, compression, writing), which runs beside the simulation.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import sys
 import tempfile
@@ -23,7 +24,7 @@ from gyromj.model import build
 
 
 class TimedLog(McapLog):
-    """McapLog that also counts its own cost on the simulation thread and in its writer thread."""
+    """McapLog that also counts its own cost on the simulation thread and in its writer process."""
 
     observer_s = 0.0
     writer_cpu_s = 0.0
@@ -33,10 +34,11 @@ class TimedLog(McapLog):
         super().__call__(scene, d)
         self.observer_s += time.perf_counter() - start
 
-    def _write_blocks(self):
-        start = time.thread_time()
-        super()._write_blocks()
-        self.writer_cpu_s = time.thread_time() - start
+    def close(self, summary=None):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        super().close(summary)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the writer process, now reaped
+        self.writer_cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
 
 
 def timed_run(s: gyromj.Scenario, log_path: Path | None) -> tuple[float, TimedLog | None]:
@@ -81,7 +83,7 @@ def main() -> int:
     )
     print(
         f"  where it goes: observer {100 * statistics.median(observer):.1f} % of the simulation thread; "
-        f"writer thread {100 * statistics.median(writer):.1f} % of one core"
+        f"writer process {100 * statistics.median(writer):.1f} % of one core"
     )
     return 0
 

@@ -113,3 +113,10 @@ def test_console_script_never_shows_a_traceback():
     assert "Traceback" not in done.stderr and "pedestal.mass" in done.stderr
     listed = subprocess.run([str(exe), "scenarios"], capture_output=True, text=True, check=True).stdout
     assert all(b.name in listed for b in gyromj.bundled_scenarios())
+
+
+def test_view_without_a_display_says_so(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", "rest"]) == EXIT_BAD_INPUT
+    assert "no display" in capsys.readouterr().err
