@@ -30,18 +30,8 @@ SPIN_JOINTS = ("gyro1_spin", "gyro2_spin")
 CORRECTION_MOTORS = (*PLATFORM_JOINTS, *GYRO_GIMBALS)
 MISSILES = ("missile_1", "missile_2", "missile_3", "missile_4")
 VEHICLE_JOINTS = ("vehicle_heave", "vehicle_pitch", "vehicle_roll", *(f"suspension_{c}" for c in CORNERS))
-# The launcher's elastic degrees of freedom, solved for the static equilibrium of the operating point.
-ELASTIC_JOINTS = (
-    *VEHICLE_JOINTS,
-    "pedestal_z",
-    "pedestal_pitch",
-    "pedestal_tilt",
-    "turret_z",
-    "turret_pitch",
-    "turret_tilt",
-    *(f"{m}_rail" for m in MISSILES),  # latched: they settle on their (soft) latch constraints
-)
-# Every joint of the launcher (held still by a scenario's fixed_base).
+# Every joint of the launcher: solved for the static equilibrium of the operating point (the missiles
+# settle on their soft latches), and held still by a scenario's fixed_base.
 LAUNCHER_JOINTS = (
     *VEHICLE_JOINTS,
     "pedestal_z",
@@ -414,11 +404,11 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     for name, angle in zip(PLATFORM_JOINTS, s.platform.initial_angles):
         if present(name):
             data.joint(name).qpos = angle
-    if equilibrium and any(present(j) for j in ELASTIC_JOINTS):
+    if equilibrium and any(present(j) for j in LAUNCHER_JOINTS):
         wheels = [model.body(f"wheel_{c}").id for c in CORNERS]
         mocap = [model.body(f"road_{c}").mocapid[0] for c in CORNERS]
         for _ in range(3):  # the road points follow the wheels' small horizontal shift under load
-            static_equilibrium(model, data, [j for j in ELASTIC_JOINTS if present(j)])
+            static_equilibrium(model, data, [j for j in LAUNCHER_JOINTS if present(j)])
             data.mocap_pos[mocap, :2] = data.xpos[wheels, :2]
     for name, gyro in zip(SPIN_JOINTS, (s.gyro1, s.gyro2)):
         if present(name):

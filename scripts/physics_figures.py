@@ -13,13 +13,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gyromj.controllers.linearize import linearize
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from helpers import FRICTIONLESS, dof, scenario, scene_with_only  # noqa: E402
+from helpers import FRICTIONLESS, dof  # noqa: E402
 from test_gyro_laws import GYROS, SPIN_MOTOR_GROUP, held_gyro, zero_crossing_frequency  # noqa: E402
-from test_mounts import analytic_frequencies  # noqa: E402
+from test_mounts import mount_modes  # noqa: E402
 
 
 def gyro_figures(i: int) -> None:
@@ -59,15 +57,7 @@ def gyro_figures(i: int) -> None:
 
 
 def mount_figures(body: str) -> None:
-    s = scenario(f"{body}.mount_damping=[0, 0, 0, 0]")
-    scene = scene_with_only(s, [f"{body}_z", f"{body}_pitch", f"{body}_tilt"], equilibrium=False)
-    m = scene.model
-    m.opt.gravity[:] = 0
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    a = linearize(scene, data=d, joints=[f"{body}_z", f"{body}_pitch", f"{body}_tilt"], actuators=[]).A
-    engine = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * np.pi)
-    analytic = analytic_frequencies(m, d, body, getattr(s, body).mount_stiffness)
+    engine, analytic = mount_modes(body)
     print(f"{body} (others locked): modes {np.round(engine, 3)} Hz, analytic {np.round(analytic, 3)} Hz")
 
 

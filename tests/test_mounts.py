@@ -71,20 +71,26 @@ def analytic_frequencies(m, d, body: str, k: list[float]) -> np.ndarray:
     return np.sort(np.sqrt(eig.real)) / (2 * np.pi)
 
 
-@pytest.mark.parametrize("body", ["pedestal", "turret"])
-def test_mount_frequencies_match_the_analytic_values(body):
-    # Each body with the others locked, gravity and damping off (gravity adds a pendulum term -m g h
-    # to the pitch and tilt stiffness, a separate effect).
+def mount_modes(body: str) -> tuple[np.ndarray, np.ndarray]:
+    """(engine, analytic) heave/pitch/tilt frequencies [Hz] of one body with the others locked, gravity
+    and damping off (gravity adds a pendulum term -m g h to the pitch and tilt stiffness, a separate
+    effect)."""
     s = scenario(f"{body}.mount_damping=[0, 0, 0, 0]")
-    k = getattr(s, body).mount_stiffness
-    scene = scene_with_only(s, [f"{body}_z", f"{body}_pitch", f"{body}_tilt"], equilibrium=False)
+    joints = [f"{body}_z", f"{body}_pitch", f"{body}_tilt"]
+    scene = scene_with_only(s, joints, equilibrium=False)
     m = scene.model
     m.opt.gravity[:] = 0
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    a = linearize(scene, data=d, joints=[f"{body}_z", f"{body}_pitch", f"{body}_tilt"], actuators=[]).A
+    a = linearize(scene, data=d, joints=joints, actuators=[]).A
     engine = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * np.pi)
-    np.testing.assert_allclose(engine, analytic_frequencies(m, d, body, k), rtol=2e-2)
+    return engine, analytic_frequencies(m, d, body, getattr(s, body).mount_stiffness)
+
+
+@pytest.mark.parametrize("body", ["pedestal", "turret"])
+def test_mount_frequencies_match_the_analytic_values(body):
+    engine, analytic = mount_modes(body)
+    np.testing.assert_allclose(engine, analytic, rtol=2e-2)
 
 
 def test_pedestal_heave_free_vibration_has_the_closed_form_period():
