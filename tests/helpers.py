@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 import gyromj
 from gyromj.model import build, build_spec
@@ -32,3 +33,15 @@ def scene_with_only(s: gyromj.Scenario, keep: list[str], equilibrium: bool = Tru
 
 def dof(model: mujoco.MjModel, joint: str) -> int:
     return int(model.joint(joint).dofadr[0])
+
+
+def element_stiffness(model: mujoco.MjModel, data: mujoco.MjData, body: str, k: list[float]) -> np.ndarray:
+    """Closed-form heave/pitch/tilt stiffness (3, 3) of a body's four vertical elements: element i at
+    (x_i, y_i) from the joint axes stretches by dz - x_i dtheta + y_i dphi, so K = sum k_i a_i a_i^T."""
+    origin = data.xpos[model.body(body).id]
+    stiffness = np.zeros((3, 3))
+    for i in range(4):
+        x, y = (data.site(f"{body}_mount_{i + 1}").xpos - origin)[:2]
+        arm = np.array([1.0, -x, y])
+        stiffness += k[i] * np.outer(arm, arm)
+    return stiffness

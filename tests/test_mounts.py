@@ -9,7 +9,7 @@ import pytest
 from gyromj.controllers.linearize import linearize
 from gyromj.model import MISSILES, build
 
-from helpers import FRICTIONLESS, dof, scenario, scene_with_only
+from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only
 from test_gyro_laws import zero_crossing_frequency
 
 G = 9.81
@@ -59,12 +59,7 @@ def test_static_sag_is_supported_weight_over_total_stiffness():
 def analytic_frequencies(m, d, body: str, k: list[float]) -> np.ndarray:
     """Frequencies [Hz] of heave/pitch/tilt from K = sum k_i a_i a_i^T (element positions) and the
     compiled mass matrix."""
-    origin = d.xpos[m.body(body).id]
-    stiffness = np.zeros((3, 3))
-    for i in range(4):
-        x, y = (d.site(f"{body}_mount_{i + 1}").xpos - origin)[:2]
-        arm = np.array([1.0, -x, y])
-        stiffness += k[i] * np.outer(arm, arm)
+    stiffness = element_stiffness(m, d, body, k)
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     eig = np.linalg.eigvals(np.linalg.solve(full, stiffness))

@@ -12,7 +12,7 @@ import gyromj
 from gyromj.controllers.linearize import linearize
 from gyromj.model import MOUNT_SIGNS, build
 
-from helpers import dof, scenario, scene_with_only
+from helpers import dof, element_stiffness, scenario, scene_with_only
 
 G = 9.81
 
@@ -166,13 +166,7 @@ def test_heave_pitch_tilt_stiffness_follow_from_the_element_positions(body):
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     stiffness = -full @ dq  # K = -M d(qacc)/dq
-    # Closed form: element i at (x_i, y_i) from the joint axes stretches by dz - x_i dtheta + y_i dphi.
-    origin = d.xpos[m.body(body).id]
-    expected = np.zeros((3, 3))
-    for i in range(4):
-        x, y = (d.site(f"{body}_mount_{i + 1}").xpos - origin)[:2]
-        arm = np.array([1.0, -x, y])
-        expected += k[i] * np.outer(arm, arm)
+    expected = element_stiffness(m, d, body, k)
     # Centred differences of linear springs: agreement to ~1e-7 of the largest entry.
     np.testing.assert_allclose(stiffness, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
 
