@@ -30,7 +30,7 @@ import numpy as np
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
 from gyromj.model import CORRECTION_MOTORS, Scene
-from gyromj.scenario import ConfigError
+from gyromj.scenario import ConfigError, scenario_dir
 from gyromj.signals import quat_to_euler
 
 # Platform joints within SUBSYSTEM_JOINTS and the inertial axis each one turns about (x, y, z).
@@ -58,9 +58,7 @@ def load_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray, str]:
         return q, r, "initial (rule 5.7)"
     path = Path(choice)
     if choice == "optimized":
-        from gyromj.scenario import _scenario_dir
-
-        path = _scenario_dir() / f"{s.name}.weights.toml"
+        path = scenario_dir() / f"{s.name}.weights.toml"
         if not path.is_file():
             raise ConfigError(
                 f"control.weights = 'optimized': no optimized weights for scenario {s.name!r} "

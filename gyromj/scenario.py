@@ -92,14 +92,15 @@ class BundledScenario:
     path: Path
 
 
-def _scenario_dir() -> Path:
+def scenario_dir() -> Path:
+    """The folder of the bundled scenarios (and their tuned weights)."""
     return Path(str(resources.files("gyromj") / "scenarios"))
 
 
 def bundled_scenarios() -> list[BundledScenario]:
     """The scenarios shipped with the package, sorted by name."""
     found = []
-    for path in sorted(_scenario_dir().glob("*.toml")):
+    for path in sorted(scenario_dir().glob("*.toml")):
         if path.name.endswith(".weights.toml"):
             continue  # the tuner's optimized weights, not a scenario
         raw = tomllib.loads(path.read_text())
