@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,17 @@ from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
 from gyromj.model import CORRECTION_MOTORS, Scene
 from gyromj.scenario import ConfigError, scenario_dir
-from gyromj.signals import quat_to_euler
+
+
+def _euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(roll, pitch, yaw), z-y-x order, of one unit quaternion [w, x, y, z] (gyromj.signals.quat_to_euler
+    for one, in plain floats: cheaper than numpy at this size)."""
+    return (
+        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+        math.asin(min(1.0, max(-1.0, 2 * (w * y - z * x)))),
+        math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+    )
+
 
 # Platform joints within SUBSYSTEM_JOINTS and the inertial axis each one turns about (x, y, z).
 PLATFORM_AXES = {"platform_roll": 0, "platform_pitch": 1, "platform_yaw": 2}
@@ -119,8 +130,16 @@ class PlatformController:
             sens = m.sensor(name)
             return slice(int(sens.adr[0]), int(sens.adr[0] + sens.dim[0]))
 
-        self.gyro_angle = [sensor(f"{j}_angle") for j in GYRO_JOINTS]
-        self.gyro_rate = [sensor(f"{j}_rate") for j in GYRO_JOINTS]
+        # Where each state comes from, resolved once (x: angles of SUBSYSTEM_JOINTS, then their rates).
+        self.gyro_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in GYRO_JOINTS])
+        self.gyro_angle = np.array([sensor(f"{j}_angle").start for j in GYRO_JOINTS])
+        self.gyro_rate = np.array([sensor(f"{j}_rate").start for j in GYRO_JOINTS])
+        self.platform_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in PLATFORM_AXES])
+        self.platform_axis = np.array(list(PLATFORM_AXES.values()))
+        self.ff_platform_q = self.s_qadr[self.platform_pos]
+        self.ff_platform_v = self.s_dofs[self.platform_pos]
+        self.ff_gyro_q = self.s_qadr[self.gyro_pos]
+        self.ff_gyro_v = self.s_dofs[self.gyro_pos]
         self.platform_quat = sensor("platform_attitude")
         self.platform_gyro = sensor("platform_imu_gyro")
         mount = s.platform.mount
@@ -159,19 +178,13 @@ class PlatformController:
     def measured_state(self, d: mujoco.MjData) -> np.ndarray:
         """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors."""
         sd = d.sensordata
+        x = np.empty(14)
+        x[self.gyro_pos] = sd[self.gyro_angle]
+        x[7 + self.gyro_pos] = sd[self.gyro_rate]
+        x[self.platform_pos] = np.array(_euler(*sd[self.platform_quat].tolist()))[self.platform_axis]
+        x[7 + self.platform_pos] = sd[self.platform_gyro][self.platform_axis]
         angle_noise, rate_noise = self.noise
         angle_bias, rate_bias = self.bias
-        attitude = quat_to_euler(sd[self.platform_quat][None, :])[0]  # roll, pitch, yaw
-        rates = sd[self.platform_gyro]
-        x = np.empty(14)
-        for k, j in enumerate(SUBSYSTEM_JOINTS):
-            if j in PLATFORM_AXES:
-                x[k] = attitude[PLATFORM_AXES[j]]
-                x[7 + k] = rates[PLATFORM_AXES[j]]
-            else:
-                g = GYRO_JOINTS.index(j)
-                x[k] = sd[self.gyro_angle[g]][0]
-                x[7 + k] = sd[self.gyro_rate[g]][0]
         x[:7] += angle_bias
         x[7:] += rate_bias
         if angle_noise:
@@ -184,21 +197,18 @@ class PlatformController:
         """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion."""
         m, dd = self.ff_model, self.ff_data
         sd = d.sensordata
-        base = quat_to_euler(sd[self.base_quat][None, :])[0]
+        base = np.array(_euler(*sd[self.base_quat].tolist()))
         base_rate = sd[self.base_gyro]
         base_acc = sd[self.base_angacc]
         dd.qpos[:], dd.qvel[:], dd.qacc[:] = d.qpos, d.qvel, d.qacc
         dd.mocap_pos[:], dd.mocap_quat[:], dd.ctrl[:] = d.mocap_pos, d.mocap_quat, d.ctrl
-        for k, j in enumerate(SUBSYSTEM_JOINTS):
-            if j in PLATFORM_AXES:  # small angles: joint = inertial - base, about the same axis
-                a = PLATFORM_AXES[j]
-                dd.qpos[self.s_qadr[k]] = ref[a] - base[a]
-                dd.qvel[self.s_dofs[k]] = ref_rate[a] - base_rate[a]
-                dd.qacc[self.s_dofs[k]] = ref_acc[a] - base_acc[a]
-            else:  # the gyros held at their null, at rest in the platform
-                dd.qpos[self.s_qadr[k]] = 0.0
-                dd.qvel[self.s_dofs[k]] = 0.0
-                dd.qacc[self.s_dofs[k]] = 0.0
+        a = self.platform_axis  # small angles: joint = inertial - base, about the same axis
+        dd.qpos[self.ff_platform_q] = ref[a] - base[a]
+        dd.qvel[self.ff_platform_v] = ref_rate[a] - base_rate[a]
+        dd.qacc[self.ff_platform_v] = ref_acc[a] - base_acc[a]
+        dd.qpos[self.ff_gyro_q] = 0.0  # the gyros held at their null, at rest in the platform
+        dd.qvel[self.ff_gyro_v] = 0.0
+        dd.qacc[self.ff_gyro_v] = 0.0
         mujoco.mj_inverse(m, dd)
         return dd.qfrc_inverse[self.s_dofs][self.motor_joint]
 
@@ -206,10 +216,8 @@ class PlatformController:
         ref, ref_rate, ref_acc = self.reference(d.time)
         x = self.measured_state(d)
         x_p = np.zeros(14)
-        for k, j in enumerate(SUBSYSTEM_JOINTS):
-            if j in PLATFORM_AXES:
-                x_p[k] = ref[PLATFORM_AXES[j]]
-                x_p[7 + k] = ref_rate[PLATFORM_AXES[j]]
+        x_p[self.platform_pos] = ref[self.platform_axis]
+        x_p[7 + self.platform_pos] = ref_rate[self.platform_axis]
         u_p = self.feedforward(d, ref, ref_rate, ref_acc) if self.mode in ("feedforward", "both") else np.zeros(7)
         u_k = -self.gains.K @ (x - x_p) if self.mode in ("correction", "both") else np.zeros(7)
         u = u_p + u_k
@@ -224,8 +232,7 @@ class PlatformController:
         self.periods += 1
         np.maximum(self.peak_command, np.abs(u), out=self.peak_command)
         self.saturated += np.abs(u) > self.limits
-        platform = [k for k, j in enumerate(SUBSYSTEM_JOINTS) if j in PLATFORM_AXES]
-        error = x[platform] - x_p[platform]
+        error = x[self.platform_pos] - x_p[self.platform_pos]
         self.error_sq_sum += float(error @ error)
         if self.initial_error is None:
             self.initial_error = float(np.abs(error).max())
