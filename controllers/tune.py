@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from gyromj.controllers.feedback import PlatformController, load_weights, state_limits
+from gyromj.controllers.feedback import PlatformController, state_limits
 from gyromj.controllers.lqr import DesignError, initial_weights
 from gyromj.model import build
 from gyromj.scenario import Scenario
@@ -154,4 +154,4 @@ def write_weights(result: TuneResult, path: Path, scenario: Scenario, note: str 
     path.write_text("\n".join(lines) + "\n")
 
 
-__all__ = ["tune", "evaluate", "write_weights", "scaled_weights", "load_weights", "GROUPS"]
+__all__ = ["tune", "evaluate", "write_weights", "scaled_weights", "GROUPS"]

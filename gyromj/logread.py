@@ -17,7 +17,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from gyromj.mcaplog import EPOCH_NS, METADATA_PARAMETERS, METADATA_RUN, METADATA_SUMMARY
+from gyromj.mcaplog import EPOCH_NS, METADATA_RUN, METADATA_SUMMARY
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -122,10 +122,6 @@ def describe(info: LogInfo) -> str:
         shown = {k: json.loads(v) for k, v in summary.items() if k in ("sim_time_s", "wall_time_s", "interrupted")}
         lines.append("summary    " + ", ".join(f"{k} {v}" for k, v in shown.items()))
     return "\n".join(lines)
-
-
-def parameters(info: LogInfo) -> dict[str, Any]:
-    return {k: json.loads(v) for k, v in info.metadata.get(METADATA_PARAMETERS, {}).items()}
 
 
 def message_class(schema: Schema):

@@ -43,7 +43,7 @@ from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
 from foxglove import messages as fm
-from gyromj.model import CORNERS, Scene, quiet_empty_prefix
+from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.road import RoadProfile
 from gyromj.signals import TOPICS, Signals
@@ -433,7 +433,6 @@ class McapLog:
         self.filled = 0
         self.tf_snaps: list = []
         self.count = 0
-        self.last_time = 0.0
         self.closed = False
         setup = {
             "model": scene.model,
@@ -496,7 +495,6 @@ class McapLog:
         if self.count % self.tf_every == 0:
             self.tf_snaps.append(self.tree.snapshot(d))
         self.count += 1
-        self.last_time = d.time
         if self.filled == len(self.rows) or len(self.tf_snaps) >= BLOCK_TF:
             self._hand_over()
 
@@ -524,4 +522,4 @@ class McapLog:
             os.replace(self.writing, self.path)
 
 
-__all__ = ["McapLog", "LogPathError", "default_log_path", "check_output_path", "EPOCH_NS", "sim_ns", "CORNERS"]
+__all__ = ["McapLog", "LogPathError", "default_log_path", "check_output_path", "EPOCH_NS", "sim_ns"]

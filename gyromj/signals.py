@@ -16,12 +16,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gyromj.model import CORNERS, CORRECTION_MOTORS, GYRO_GIMBALS, MISSILES, PLATFORM_JOINTS, SPIN_JOINTS, Scene
-
-LAUNCHER_JOINTS = (
-    "vehicle_heave", "vehicle_pitch", "vehicle_roll", "pedestal_z", "pedestal_pitch", "pedestal_tilt",
-    "turret_z", "turret_pitch", "turret_tilt",
-)  # fmt: skip
+from gyromj.model import (
+    CORNERS,
+    CORRECTION_MOTORS,
+    GYRO_GIMBALS,
+    LAUNCHER_JOINTS,
+    MISSILES,
+    PLATFORM_JOINTS,
+    SPIN_JOINTS,
+    Scene,
+)
 
 
 def quat_to_euler(quat: np.ndarray) -> np.ndarray:
@@ -86,7 +90,6 @@ class Signals:
         self.q = {
             j: int(m.joint(j).qposadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *LAUNCHER_JOINTS) if present(j)
         }
-        self.q.update({n: int(m.joint(f"{n}_rail").qposadr[0]) for n in MISSILES if present(f"{n}_rail")})
         self.v = {j: int(m.joint(j).dofadr[0]) for j in (*PLATFORM_JOINTS, *GYRO_GIMBALS, *SPIN_JOINTS)}
         self.sensor = {
             name: sensor(name)
@@ -120,10 +123,6 @@ class Signals:
             self.slices[key] = slice(start, start + n)
             start += n
         self.width = start
-
-    def platform_attitude(self, d: mujoco.MjData) -> np.ndarray:
-        """Inertial [roll, pitch, yaw] of the platform, rad."""
-        return quat_to_euler(d.sensordata[self.sensor["platform_attitude"]][None, :])[0]
 
     def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
         """Copy the raw arrays of the current state into row, (width,)."""
@@ -199,7 +198,7 @@ class Signals:
                     f"{body}.tilt_acc": acc[:, 0],
                 }
             )
-        launcher.update({f"missiles.{n}": q(n) for n in MISSILES})
+        launcher.update({f"missiles.{n}": q(f"{n}_rail") for n in MISSILES})
         launcher.update({f"road.{c}": mocap_z[:, self.road[c]] for c in CORNERS})
         return {
             "/platform/state": platform,
