@@ -13,6 +13,7 @@ refuses RK4, and a first-order conversion of its discrete matrices is not accura
 from __future__ import annotations
 
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import control
@@ -55,6 +56,37 @@ class Linearization:
         )
 
 
+@contextmanager
+def frictionless_copy(model: mujoco.MjModel, state: mujoco.MjData):
+    """A working MjData holding state's positions, velocities, controls and mocap poses, with Coulomb
+    friction switched off in the model for as long as the block runs (see the module's docstring)."""
+    saved = model.opt.disableflags
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = state.qpos, state.qvel, state.ctrl
+    d.mocap_pos[:], d.mocap_quat[:] = state.mocap_pos, state.mocap_quat
+    d.time = state.time
+    try:
+        yield d
+    finally:
+        model.opt.disableflags = saved
+
+
+def centred(evaluate, array: np.ndarray, indices: np.ndarray, step: float, rows: int) -> np.ndarray:
+    """(rows, len(indices)): d(evaluate())/d(array[i]) for i in indices by centred differences, with
+    evaluate() returning (rows,); array is left as it was."""
+    columns = []
+    for i in indices:
+        origin = array[i]
+        array[i] = origin + step
+        plus = evaluate()
+        array[i] = origin - step
+        minus = evaluate()
+        array[i] = origin
+        columns.append((plus - minus) / (2 * step))
+    return np.array(columns).T if columns else np.zeros((rows, 0))
+
+
 def default_joints(model: mujoco.MjModel) -> list[str]:
     """Every joint but the rotors' spin joints."""
     return [model.joint(i).name for i in range(model.njnt) if model.joint(i).name not in SPIN_JOINTS]
@@ -93,42 +125,17 @@ def linearize(
     qadr = np.array([m.joint(j).qposadr[0] for j in joints])
     act = np.array([m.actuator(a).id for a in actuators])
 
-    saved_flags = m.opt.disableflags
-    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
-    d = mujoco.MjData(m)
-    try:
-        d.qpos[:], d.qvel[:], d.ctrl[:] = base.qpos, base.qvel, base.ctrl
-        d.mocap_pos[:], d.mocap_quat[:] = base.mocap_pos, base.mocap_quat
-        d.time = base.time
+    n, k = len(joints), len(actuators)
+    with frictionless_copy(m, base) as d:
         q0, v0, u0 = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
 
         def qacc() -> np.ndarray:
             mujoco.mj_forward(m, d)
             return d.qacc[dofs].copy()
 
-        n, k = len(joints), len(actuators)
-        dq = np.zeros((n, n))
-        dv = np.zeros((n, n))
-        du = np.zeros((n, k))
-        for i in range(n):
-            for sign in (1.0, -1.0):
-                d.qpos[:] = q0
-                d.qpos[qadr[i]] += sign * eps
-                dq[:, i] += sign * qacc() / (2 * eps)
-            d.qpos[:] = q0
-            for sign in (1.0, -1.0):
-                d.qvel[:] = v0
-                d.qvel[dofs[i]] += sign * eps_velocity
-                dv[:, i] += sign * qacc() / (2 * eps_velocity)
-            d.qvel[:] = v0
-        for i in range(k):
-            for sign in (1.0, -1.0):
-                d.ctrl[:] = u0
-                d.ctrl[act[i]] += sign * eps_control
-                du[:, i] += sign * qacc() / (2 * eps_control)
-            d.ctrl[:] = u0
-    finally:
-        m.opt.disableflags = saved_flags
+        dq = centred(qacc, d.qpos, qadr, eps, n)
+        dv = centred(qacc, d.qvel, dofs, eps_velocity, n)
+        du = centred(qacc, d.ctrl, act, eps_control, n)
 
     a = np.block([[np.zeros((n, n)), np.eye(n)], [dq, dv]])
     b = np.vstack([np.zeros((n, k)), du])
@@ -162,7 +169,11 @@ def base_joints(scene: Scene) -> list[str]:
 
 
 def controlled_subsystem(
-    scene: Scene, data: mujoco.MjData | None = None, eps: float = 1e-4, eps_velocity: float = 1e-2
+    scene: Scene,
+    data: mujoco.MjData | None = None,
+    eps: float = 1e-4,
+    eps_velocity: float = 1e-2,
+    eps_control: float = 1e-2,
 ) -> Linearization:
     """The gyro platform's linear model on a base whose motion is prescribed (the paper's model).
 
@@ -187,12 +198,7 @@ def controlled_subsystem(
     act = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
     full = np.zeros((m.nv, m.nv))
 
-    saved = m.opt.disableflags
-    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
-    d = mujoco.MjData(m)
-    try:
-        d.qpos[:], d.qvel[:], d.ctrl[:] = d0.qpos, d0.qvel, d0.ctrl
-        d.mocap_pos[:], d.mocap_quat[:] = d0.mocap_pos, d0.mocap_quat
+    with frictionless_copy(m, d0) as d:
         q0, v0, u0 = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
 
         def held_qacc() -> np.ndarray:
@@ -200,49 +206,15 @@ def controlled_subsystem(
             mujoco.mj_fullM(m, d, full)
             return np.linalg.solve(full[np.ix_(s_dofs, s_dofs)], d.qfrc_smooth[s_dofs])
 
-        def centred(setter, values: np.ndarray, step: float) -> np.ndarray:
-            columns = []
-            for k in range(len(values)):
-                diff = np.zeros(len(s_dofs))
-                for sign in (1.0, -1.0):
-                    setter(k, sign * step)
-                    diff += sign * held_qacc() / (2 * step)
-                    setter(k, 0.0)
-                columns.append(diff)
-            return np.array(columns).T
-
-        def set_q(k, delta):
-            d.qpos[:] = q0
-            d.qpos[s_qadr[k]] += delta
-
-        def set_v(k, delta):
-            d.qvel[:] = v0
-            d.qvel[s_dofs[k]] += delta
-
-        def set_qb(k, delta):
-            d.qpos[:] = q0
-            d.qpos[b_qadr[k]] += delta
-
-        def set_vb(k, delta):
-            d.qvel[:] = v0
-            d.qvel[b_dofs[k]] += delta
-
-        def set_u(k, delta):
-            d.ctrl[:] = u0
-            d.ctrl[act[k]] += delta
-
-        dq = centred(set_q, s_qadr, eps)
-        dv = centred(set_v, s_dofs, eps_velocity)
-        du = centred(set_u, act, 1e-2)
-        none = np.zeros((len(s_dofs), 0))
-        e_q = centred(set_qb, b_dofs, eps) if len(b_dofs) else none
-        e_v = centred(set_vb, b_dofs, eps_velocity) if len(b_dofs) else none
-        d.qpos[:], d.qvel[:], d.ctrl[:] = q0, v0, u0
+        n_s = len(s_dofs)
+        dq = centred(held_qacc, d.qpos, s_qadr, eps, n_s)
+        dv = centred(held_qacc, d.qvel, s_dofs, eps_velocity, n_s)
+        du = centred(held_qacc, d.ctrl, act, eps_control, n_s)
+        e_q = centred(held_qacc, d.qpos, b_qadr, eps, n_s)
+        e_v = centred(held_qacc, d.qvel, b_dofs, eps_velocity, n_s)
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, full)
         e_a = -np.linalg.solve(full[np.ix_(s_dofs, s_dofs)], full[np.ix_(s_dofs, b_dofs)])
-    finally:
-        m.opt.disableflags = saved
 
     n, k = len(s_dofs), len(act)
     zeros = np.zeros((n, len(b_dofs)))
