@@ -37,14 +37,15 @@ def bare(s: gyromj.Scenario) -> float:
     return time.perf_counter() - start
 
 
-def loop(s: gyromj.Scenario, log_path: Path | None) -> float:
+def loop(s: gyromj.Scenario, log_path: Path | None, log_class: type[McapLog] = McapLog) -> tuple[float, McapLog | None]:
+    """Wall time of one closed-loop run (logged to log_path when given) and its log."""
     scene = build(s)
-    log = McapLog(scene, log_path, scenario_source="", force=True) if log_path else None
+    log = log_class(scene, log_path, scenario_source="", force=True) if log_path else None
     start = time.perf_counter()
     gyromj.run(s, scene=scene, observers=[log] if log else [])
     if log:
         log.close()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, log
 
 
 def main() -> int:
@@ -61,8 +62,8 @@ def main() -> int:
         loop(s, out)  # warm-up (imports, first compile)
         for _ in range(args.repeats):
             times["bare engine"].append(bare(s))
-            times["closed loop, no logging"].append(loop(s, None))
-            times["closed loop, logged"].append(loop(s, out))
+            times["closed loop, no logging"].append(loop(s, None)[0])
+            times["closed loop, logged"].append(loop(s, out)[0])
     scene = build(s)
     start = time.perf_counter()
     lin = controlled_subsystem(scene)

@@ -20,7 +20,9 @@ from pathlib import Path
 
 import gyromj
 from gyromj.mcaplog import McapLog
-from gyromj.model import build
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench import loop  # noqa: E402
 
 
 class TimedLog(McapLog):
@@ -41,16 +43,6 @@ class TimedLog(McapLog):
         self.writer_cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
 
 
-def timed_run(s: gyromj.Scenario, log_path: Path | None) -> tuple[float, TimedLog | None]:
-    scene = build(s)
-    log = TimedLog(scene, log_path, scenario_source="", force=True) if log_path else None
-    start = time.perf_counter()
-    gyromj.run(s, scene=scene, observers=[log] if log else [])
-    if log:
-        log.close()
-    return time.perf_counter() - start, log
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="bump")
@@ -61,13 +53,13 @@ def main() -> int:
     bare, logged, ratios, observer, writer = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.mcap"
-        timed_run(s, out)  # warm-up
+        loop(s, out, TimedLog)  # warm-up
         for _ in range(args.pairs):
-            wall, log = timed_run(s, out)
+            wall, log = loop(s, out, TimedLog)
             logged.append(wall)
             observer.append(log.observer_s / wall)
             writer.append(log.writer_cpu_s / wall)
-            bare.append(timed_run(s, None)[0])
+            bare.append(loop(s, None)[0])
             ratios.append(logged[-1] / bare[-1])
         size = out.stat().st_size
     print(f"scenario {args.scenario}, {args.duration:g} s simulated, {args.pairs} pairs")

@@ -45,3 +45,17 @@ def element_stiffness(model: mujoco.MjModel, data: mujoco.MjData, body: str, k: 
         arm = np.array([1.0, -x, y])
         stiffness += k[i] * np.outer(arm, arm)
     return stiffness
+
+
+def weightless_mount_model(s: gyromj.Scenario, body: str):
+    """One body free on its mount elements (z, pitch, tilt), everything else locked, gravity off, at the
+    unloaded nominal pose: (scene, model, data, the engine's A of those three DOFs)."""
+    from gyromj.controllers.linearize import linearize
+
+    joints = [f"{body}_z", f"{body}_pitch", f"{body}_tilt"]
+    scene = scene_with_only(s, joints, equilibrium=False)
+    m = scene.model
+    m.opt.gravity[:] = 0
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    return scene, m, d, linearize(scene, data=d, joints=joints, actuators=[]).A

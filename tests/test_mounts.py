@@ -6,10 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from gyromj.controllers.linearize import linearize
 from gyromj.model import MISSILES, build
 
-from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only
+from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
 from test_gyro_laws import zero_crossing_frequency
 
 G = 9.81
@@ -71,13 +70,7 @@ def mount_modes(body: str) -> tuple[np.ndarray, np.ndarray]:
     and damping off (gravity adds a pendulum term -m g h to the pitch and tilt stiffness, a separate
     effect)."""
     s = scenario(f"{body}.mount_damping=[0, 0, 0, 0]")
-    joints = [f"{body}_z", f"{body}_pitch", f"{body}_tilt"]
-    scene = scene_with_only(s, joints, equilibrium=False)
-    m = scene.model
-    m.opt.gravity[:] = 0
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    a = linearize(scene, data=d, joints=joints, actuators=[]).A
+    _, m, d, a = weightless_mount_model(s, body)
     engine = np.sort(np.abs(np.linalg.eigvals(a).imag))[::2] / (2 * np.pi)
     return engine, analytic_frequencies(m, d, body, getattr(s, body).mount_stiffness)
 

@@ -9,10 +9,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import gyromj
-from gyromj.controllers.linearize import linearize
 from gyromj.model import MOUNT_SIGNS, build
 
-from helpers import dof, element_stiffness, scenario, scene_with_only
+from helpers import dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
 
 G = 9.81
 
@@ -156,13 +155,8 @@ def test_heave_pitch_tilt_stiffness_follow_from_the_element_positions(body):
     # Unequal elements, so that the couplings between heave, pitch and tilt show too.
     k = [1.0e5, 1.6e5, 2.1e5, 1.3e5] if body == "pedestal" else [0.8e6, 1.1e6, 1.3e6, 0.9e6]
     s = scenario(f"{body}.mount_stiffness={k}", f"{body}.mount_damping=[0, 0, 0, 0]")
-    joints = [f"{body}_z", f"{body}_pitch", f"{body}_tilt"]
-    scene = scene_with_only(s, joints, equilibrium=False)
-    m = scene.model
-    m.opt.gravity[:] = 0
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    dq = linearize(scene, data=d, joints=joints, actuators=[]).A[3:, :3]
+    _, m, d, a = weightless_mount_model(s, body)
+    dq = a[3:, :3]
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     stiffness = -full @ dq  # K = -M d(qacc)/dq
