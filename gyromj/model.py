@@ -367,7 +367,6 @@ class Scene:
     scenario: Scenario
     spec: mujoco.MjSpec
     model: mujoco.MjModel
-    locked: tuple[str, ...] = field(default_factory=tuple)
     control: ControlRecord = field(default_factory=ControlRecord)
 
     def has_joint(self, name: str) -> bool:
@@ -419,7 +418,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
         mquat=data.mocap_quat.flatten().copy(),
     )
     model = compile_spec(spec)
-    return Scene(scenario=s, spec=spec, model=model, locked=locked)
+    return Scene(scenario=s, spec=spec, model=model)
 
 
 def static_equilibrium(
