@@ -155,7 +155,6 @@ class PlatformController:
         self.periods = 0
         self.saturated = np.zeros(len(CORRECTION_MOTORS))
         self.peak_command = np.zeros(len(CORRECTION_MOTORS))
-        self.error_sq_sum = 0.0
         self.tracking_peak = 0.0
         self.itae = 0.0  # integral of t |e| dt, rad s^2
         self.excess = 0.0  # integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s
@@ -233,7 +232,6 @@ class PlatformController:
         np.maximum(self.peak_command, np.abs(u), out=self.peak_command)
         self.saturated += np.abs(u) > self.limits
         error = x[self.platform_pos] - x_p[self.platform_pos]
-        self.error_sq_sum += float(error @ error)
         if self.initial_error is None:
             self.initial_error = float(np.abs(error).max())
         self.itae += t * float(np.sqrt(error @ error)) * self.ctrl_dt
@@ -252,7 +250,6 @@ class PlatformController:
             "lqr_design": self.gains.design,
             "lqr_weights": self.weights_source,
             "lqr_spectral_radius": self.gains.spectral_radius,
-            "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
             "platform_itae_rad_s2": self.itae,
             # to 2 % of the initial displacement (None without one of at least 1 mrad); a run that never
             # settles reports its length, with settled false

@@ -249,7 +249,7 @@ def _road_entity(scene: Scene, stamp: fm.Timestamp) -> fm.SceneEntity:
     """The road in its own frame: ground, both tracks' profiles and a marking every 2 m."""
     s = scene.scenario
     length = max(200.0, s.vehicle.speed * s.duration + 50.0)
-    profile = RoadProfile(s.road, front_axle_x=s.vehicle.wheelbase / 2)
+    profile = RoadProfile.of(s)
     x = np.arange(-20.0, length, 0.05)
     identity = _pose([0, 0, 0], [1, 0, 0, 0])
     lines = []

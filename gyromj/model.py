@@ -386,6 +386,8 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     platform at its initial angles, and the rotors at n_g with their spin motors commanding n_g.
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
     held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
+    if s.missiles.launch_count:  # a salvo needs the rails, also on a held launcher
+        held = tuple(j for j in held if not j.endswith("_rail"))
     locked = tuple(lock) + tuple(j for j in held if j not in lock)
     spec = build_spec(s, locked)
     model = compile_spec(spec)

@@ -81,13 +81,48 @@ class Vehicle(Section):
     )
 
 
-class Road(Section):
-    """The road under the wheels. Random ISO 8608 profiles come with the excitation issue."""
+ROAD_CLASSES = ("A", "B", "C", "D", "E", "F", "G", "H")
 
-    profile: Literal["flat", "bump"] = q("flat", "-", "scenario setting")
+
+def iso8608_gd0(road_class: str) -> float:
+    """Geometric-mean Gd(n0) of an ISO 8608 class [m^3]: 16e-6 m^3 for A, times 4 per class
+    (V: domain.md §3.1, the class means of ISO 8608:1995)."""
+    return 16e-6 * 4.0 ** ROAD_CLASSES.index(road_class)
+
+
+class Road(Section):
+    """The road under the wheels: flat, a deterministic profile (bump, washboard) or a random ISO 8608 one.
+
+    The ISO profile has displacement PSD Gd(n) = Gd(n0) (n/n0)^-w, n0 = 0.1 cycle/m, over the band, and is
+    periodic with period ``length``; the right track is correlated with the left by the coherence model
+    of Project Chrono's RandomSurfaceTerrain (see gyromj.road).
+    """
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    profile: Literal["flat", "bump", "washboard", "iso8608"] = q("flat", "-", "scenario setting")
     bump_height: float = q(0.05, "m", "estimate: a 5 cm cosine bump", gt=0)
     bump_length: float = q(0.5, "m", "estimate: length of the cosine bump along the road", gt=0)
     bump_distance: float = q(3.0, "m", "scenario setting: bump start ahead of the front axle at t = 0", ge=0)
+    washboard_amplitude: float = q(0.01, "m", "estimate: corrugation half-height", gt=0)
+    washboard_wavelength: float = q(1.0, "m", "estimate: corrugation wavelength", gt=0)
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
+        "E",
+        alias="class",
+        description="V: ISO 8608 class (domain.md §3.1); E 'very poor' is the default cross-country road",
+        json_schema_extra={"unit": "-"},
+    )
+    waviness: float = q(2.0, "-", "V: ISO 8608 waviness w (slope spectrum flat for w = 2)", gt=0, le=4)
+    band: list[Positive] = qv(
+        [0.011, 2.83], "cycle/m", "R: the usual ISO 8608 band (domain.md §3.1)", n=2
+    )
+    length: float = q(2000.0, "m", "estimate: period of the random profile (longer runs repeat it)", gt=0)
+    resolution: float = q(0.01, "m", "estimate: sample spacing of the profile (35 samples per shortest wave)", gt=0)
+    coherence_omega: float = q(
+        0.8, "rad/m", "V: Chrono RandomSurfaceTerrain's class-E coherence corner Omega_p (domain.md §3.1)", gt=0
+    )
+    coherence_exponent: float = q(0.5, "-", "V: Chrono's class-E coherence exponent p", ge=0)
+    fade_in: float = q(5.0, "m", "estimate: the random profile rises from flat over this distance", ge=0)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -164,6 +199,20 @@ class Missiles(Section):
     rail_offset_z: float = q(0.15, "m", "estimate: upper/lower rail at z = +-offset in the rail frame", gt=0)
     rear_x: float = q(-0.6, "m", "estimate: missile's rear end at rest, rail frame, from the trunnion")
     latch_timeconst: float = q(0.005, "s", "estimate: stiffness of the latch constraint (>= 2 timesteps)", gt=0)
+    # The salvo (soft launch, see gyromj.salvo). Missiles: 1 upper left, 2 lower left, 3 upper right,
+    # 4 lower right (left = +y).
+    launch_count: int = q(0, "-", "scenario setting: missiles fired (0: no salvo)", ge=0, le=4)
+    first_launch: float = q(2.0, "s", "scenario setting: time of the first latch release", ge=0)
+    launch_interval: float = q(1.5, "s", "D: 1.5 s between launches (domain.md §2, an assumption)", gt=0)
+    launch_order: list[int] = qv([1, 4, 2, 3], "-", "estimate: alternate sides, diagonals first", n=4)
+    thrust: float = q(2744.0, "N", "D: 10.5 kg to 28 m/s over 1.5 m, 261 m/s^2 (domain.md §2)", gt=0)
+    thrust_rise_time: float = q(0.005, "s", "estimate: ejection-motor ignition, linear rise", ge=0)
+    burn_time: float = q(0.15, "s", "estimate: the ejection motor burns out after the missile leaves the rail", gt=0)
+    rail_friction: float = q(0.15, "-", "D: rail friction coefficient mu, 0.1-0.2 (domain.md §2)", ge=0, le=1)
+    blast_fraction: float = q(
+        0.0, "-", "D: exhaust force on the rail guide as a fraction of thrust, 0.1-0.3 (domain.md §2)", ge=0, le=1
+    )
+    blast_duration: float = q(0.1, "s", "D: duration of the exhaust impingement, ~0.1 s (domain.md §2)", gt=0)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -283,6 +332,22 @@ class Control(Section):
     rate_noise: float = q(0.0, "rad/s", "standard deviation of the rate sensors' white noise", ge=0)
     angle_bias: float = q(0.0, "rad", "constant bias of every angle sensor")
     rate_bias: float = q(0.0, "rad/s", "constant bias of every rate sensor")
+
+
+# --------------------------------------------------------------------------------------------------
+# Statistics of a run
+# --------------------------------------------------------------------------------------------------
+
+
+class Study(Section):
+    """How the run's statistics are taken (gyromj.statistics), and the companion runs behind them."""
+
+    seeds: int = q(1, "-", "runs on seeds seed, seed+1, ...; launcher figures are their mean and spread", ge=1, le=64)
+    control_off_baseline: bool = q(False, "-", "also run the same seed with control.mode = none (isolation)")
+    accel_lowpass: float = q(100.0, "Hz", "P-like: launcher accelerations low-passed here (4th-order Butterworth)", gt=0)
+    window_before: float = q(1.0, "s", "launcher statistics start this long before the first launch", ge=0)
+    window_after: float = q(2.0, "s", "and end this long after the last launch", ge=0)
+    welch_segment: float = q(1.0, "s", "Welch segment of the isolation spectra (1 Hz resolution), Hann, 50 % overlap", gt=0)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from gyromj.parameters import (
     Road,
     Section,
     Sim,
+    Study,
     Turret,
     Vehicle,
     q,
@@ -57,6 +58,7 @@ class Scenario(Section):
     gyro2: Gyro = Field(default_factory=Gyro)
     control: Control = Field(default_factory=Control)
     excitation: Excitation = Field(default_factory=Excitation)
+    study: Study = Field(default_factory=Study)
 
     @model_validator(mode="after")
     def _control_period_is_whole_multiple(self) -> Scenario:
@@ -70,10 +72,24 @@ class Scenario(Section):
 
     @model_validator(mode="after")
     def _band_is_ordered(self) -> Scenario:
-        low, high = self.excitation.band
-        if not low < high:
-            raise ValueError(f"excitation.band must be [low, high] with low < high, got {self.excitation.band}")
+        for key, (low, high) in (("excitation.band", self.excitation.band), ("road.band", self.road.band)):
+            if not low < high:
+                raise ValueError(f"{key} must be [low, high] with low < high, got {[low, high]}")
         return self
+
+    @model_validator(mode="after")
+    def _launch_order_is_a_permutation(self) -> Scenario:
+        if sorted(self.missiles.launch_order) != [1, 2, 3, 4]:
+            raise ValueError(
+                f"missiles.launch_order must list the missiles 1, 2, 3, 4 once each, got {self.missiles.launch_order}"
+            )
+        return self
+
+    @property
+    def launch_times(self) -> list[float]:
+        """Latch-release times of the salvo [s], in launch order."""
+        m = self.missiles
+        return [m.first_launch + k * m.launch_interval for k in range(m.launch_count)]
 
     @property
     def steps_per_control(self) -> int:
@@ -82,7 +98,7 @@ class Scenario(Section):
 
     def flat(self) -> dict[str, Any]:
         """The full resolved parameter set as {dotted.key: value}."""
-        return _flatten(self.model_dump())
+        return _flatten(self.model_dump(by_alias=True))
 
 
 @dataclass(frozen=True)
@@ -208,7 +224,7 @@ def _describe(exc: ValidationError) -> str:
     dotted = ".".join(str(p) for p in err["loc"])
     if err["type"] == "extra_forbidden":
         owner, _ = _field_info(loc)
-        known = ", ".join(owner.model_fields) if owner else ""
+        known = ", ".join(f.alias or k for k, f in owner.model_fields.items()) if owner else ""
         return f"unknown key {dotted!r} (known keys here: {known})"
     if err["type"] == "value_error" and not dotted:
         return str(err["msg"]).removeprefix("Value error, ")

@@ -21,7 +21,9 @@ import numpy as np
 
 from gyromj.model import CORNERS, GYRO_GIMBALS, PLATFORM_JOINTS, Scene, build
 from gyromj.road import RoadProfile
+from gyromj.salvo import Salvo
 from gyromj.scenario import Scenario
+from gyromj.statistics import LauncherVibration, Stabilisation
 
 # Joints whose peak angle the summary reports (when present in the model).
 PEAK_ANGLE_JOINTS = (
@@ -87,7 +89,7 @@ class RoadDriver:
         self.wheels = np.array([m.body(f"wheel_{c}").id for c in CORNERS])
         self.side = np.array([1.0 if c[1] == "l" else -1.0 for c in CORNERS])
         self.speed = s.vehicle.speed
-        self.profile = RoadProfile(s.road, front_axle_x=s.vehicle.wheelbase / 2)
+        self.profile = RoadProfile.of(s)
         self.flat = s.road.profile == "flat"
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
@@ -203,29 +205,40 @@ def run(
         from gyromj.excitation import PedestalExcitation
 
         excitation = PedestalExcitation(scene, d)
+    salvo = Salvo(scene) if scenario.missiles.launch_count else None
+    statistics = [Stabilisation(scene, d)]
+    if not scenario.fixed_base and LauncherVibration.measurable(scenario):
+        statistics.append(LauncherVibration(scene))
+    observers = [*statistics, *observers]
     peaks = Peaks(scene, d)
     progress = Progress(duration, scenario.sim.progress)
     seen = d.warning.number.copy()
 
     interrupted = False
     wall_start = time.perf_counter()
-    for _ in range(n_control):
-        if stop is not None and stop():
-            interrupted = True
-            break
-        mujoco.mj_forward(m, d)
-        road(d)
-        if excitation is not None:
-            excitation(d)
-        if controller is not None:
-            controller(m, d)
-        for observe in observers:
-            observe(scene, d)
-        t_before = d.time
-        mujoco.mj_step(m, d, nstep=steps)
-        check_physics(m, d, seen, t_before)
-        peaks.update(d)
-        progress(d.time)
+    try:
+        for _ in range(n_control):
+            if stop is not None and stop():
+                interrupted = True
+                break
+            mujoco.mj_forward(m, d)
+            road(d)
+            if salvo is not None:
+                salvo(d)
+            if excitation is not None:
+                excitation(d)
+            if controller is not None:
+                controller(m, d)
+            for observe in observers:
+                observe(scene, d)
+            t_before = d.time
+            mujoco.mj_step(m, d, nstep=steps)
+            check_physics(m, d, seen, t_before)
+            peaks.update(d)
+            progress(d.time)
+    finally:
+        if salvo is not None:
+            salvo.close()
     wall = time.perf_counter() - wall_start
 
     summary: dict[str, Any] = {
@@ -240,6 +253,7 @@ def run(
     }
     if hasattr(controller, "summary"):
         summary.update(controller.summary())
-    if excitation is not None:
-        summary.update(excitation.summary())
+    for part in (*statistics, salvo, excitation):
+        if part is not None:
+            summary.update(part.summary())
     return RunResult(summary=summary, scene=scene, data=d, interrupted=interrupted)

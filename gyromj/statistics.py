@@ -1,0 +1,181 @@
+"""Statistics that accumulate as a run goes (memory independent of its length).
+
+* :class:`LauncherVibration`: the standard deviations of the pedestal's and turret's inertial angular
+  accelerations in pitch and tilt (the paper's Figs. 6-7 figures), measured one stated way: the body's
+  rate gyro (body axes: pitch about y, tilt about x) sampled once per control period (1 kHz), its first
+  difference over the period (the mean acceleration over it, an anti-aliasing average), low-passed by a
+  causal 4th-order Butterworth filter at ``study.accel_lowpass`` (100 Hz), over the window
+  [first launch - ``window_before``, last launch + ``window_after``] (the whole run without a salvo).
+* :class:`Stabilisation`: the platform's inertial attitude error (rms and peak of the norm of its roll,
+  pitch, yaw error from the reference), the pedestal's rms inertial angle (norm of its roll and pitch
+  from the operating point), and the isolation ratio: the platform's inertial angular rate over the
+  pedestal's, from Welch spectra (Hann segments of ``study.welch_segment``, 50 % overlap) summed over
+  the three world axes, in dB.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from scipy import signal
+
+from gyromj.model import Scene
+from gyromj.signals import quat_to_euler
+
+ISOLATION_FREQUENCIES = (1, 2, 5, 10, 20)  # Hz, the reported points (domain.md §4.1)
+CURVE_MAX_HZ = 50.0
+
+
+def _sensor(m: mujoco.MjModel, name: str) -> slice:
+    s = m.sensor(name)
+    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+
+
+class LauncherVibration:
+    """Standard deviations of the launcher's filtered inertial angular accelerations (observer)."""
+
+    KEYS = ("pedestal_pitch", "pedestal_tilt", "turret_pitch", "turret_tilt")
+
+    def __init__(self, scene: Scene):
+        s = scene.scenario
+        m = scene.model
+        fs = 1.0 / s.sim.ctrl_dt
+        self.dt = s.sim.ctrl_dt
+        self.gyros = [_sensor(m, "pedestal_imu_gyro"), _sensor(m, "turret_imu_gyro")]
+        self.sos = signal.butter(4, s.study.accel_lowpass, fs=fs, output="sos")
+        self.zi = np.zeros((self.sos.shape[0], 2, 4))
+        times = s.launch_times
+        if times:
+            self.window = (times[0] - s.study.window_before, times[-1] + s.study.window_after)
+        else:
+            self.window = (0.0, np.inf)
+        self.previous: np.ndarray | None = None
+        self.sum = np.zeros(4)
+        self.sum_sq = np.zeros(4)
+        self.samples = 0
+
+    @staticmethod
+    def measurable(s) -> bool:
+        """The low-pass must lie below half the sampling (control) rate; otherwise the run reports none."""
+        return s.study.accel_lowpass < 0.5 / s.sim.ctrl_dt
+
+    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+        sd = d.sensordata
+        ped, tur = sd[self.gyros[0]], sd[self.gyros[1]]
+        rate = np.array([ped[1], ped[0], tur[1], tur[0]])  # pitch (y), tilt (x) of each body
+        if self.previous is None:
+            self.previous = rate
+            return
+        acc = (rate - self.previous) / self.dt
+        self.previous = rate
+        filtered, self.zi = signal.sosfilt(self.sos, acc[None, :], axis=0, zi=self.zi)
+        t = d.time
+        if self.window[0] - 1e-9 <= t <= self.window[1] + 1e-9:
+            self.sum += filtered[0]
+            self.sum_sq += filtered[0] ** 2
+            self.samples += 1
+
+    def summary(self) -> dict[str, Any]:
+        n = max(self.samples, 1)
+        std = np.sqrt(np.maximum(self.sum_sq / n - (self.sum / n) ** 2, 0.0))
+        out: dict[str, Any] = {f"sigma_accel_{k}_rad_s2": float(v) for k, v in zip(self.KEYS, std)}
+        out["launcher_window_s"] = [float(self.window[0]), float(min(self.window[1], self.samples * self.dt))]
+        return out
+
+
+class StreamingWelch:
+    """Welch power spectra of several channels, one sample at a time (Hann, 50 % overlap)."""
+
+    def __init__(self, segment: int, channels: int, fs: float):
+        self.segment, self.hop, self.fs = segment, segment // 2, fs
+        self.window = signal.get_window("hann", segment)
+        self.buffer = np.zeros((segment, channels))
+        self.filled = 0
+        self.power = np.zeros((segment // 2 + 1, channels))
+        self.count = 0
+
+    def add(self, sample: np.ndarray) -> None:
+        self.buffer[self.filled] = sample
+        self.filled += 1
+        if self.filled == self.segment:
+            block = self.buffer - self.buffer.mean(axis=0)  # detrend 'constant', as scipy's welch
+            spectrum = np.fft.rfft(block * self.window[:, None], axis=0)
+            self.power += np.abs(spectrum) ** 2
+            self.count += 1
+            self.buffer[: self.segment - self.hop] = self.buffer[self.hop :]
+            self.filled = self.segment - self.hop
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        return np.fft.rfftfreq(self.segment, 1.0 / self.fs)
+
+    def psd(self) -> np.ndarray:
+        """One-sided PSD of each channel (the scale cancels in the ratios used here)."""
+        scale = 2.0 / (self.fs * (self.window**2).sum() * max(self.count, 1))
+        return self.power * scale
+
+
+class Stabilisation:
+    """Platform attitude error, pedestal angle and the isolation ratio of a run (observer)."""
+
+    def __init__(self, scene: Scene, start: mujoco.MjData):
+        s = scene.scenario
+        m = scene.model
+        self.platform_quat = _sensor(m, "platform_attitude")
+        self.platform_gyro = _sensor(m, "platform_imu_gyro")
+        self.pedestal_quat = _sensor(m, "pedestal_attitude")
+        self.pedestal_gyro = _sensor(m, "pedestal_imu_gyro")
+        self.platform_site = m.site("platform_imu").id
+        self.pedestal_site = m.site("pedestal_imu").id
+        self.pedestal_start = quat_to_euler(start.sensordata[self.pedestal_quat][None, :])[0, :2]
+        fs = 1.0 / s.sim.ctrl_dt
+        segment = int(round(s.study.welch_segment * fs))
+        self.welch = StreamingWelch(segment, 6, fs)
+        self.periods = 0
+        self.error_sq_sum = 0.0
+        self.error_peak = 0.0
+        self.pedestal_sq_sum = 0.0
+
+    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+        sd = d.sensordata
+        both = np.stack([sd[self.platform_quat], sd[self.pedestal_quat]])
+        platform, pedestal = quat_to_euler(both)
+        error = platform - scene.control.reference[:3]
+        error[2] = (error[2] + np.pi) % (2 * np.pi) - np.pi
+        e2 = float(error @ error)
+        self.error_sq_sum += e2
+        self.error_peak = max(self.error_peak, e2**0.5)
+        tilt = pedestal[:2] - self.pedestal_start
+        self.pedestal_sq_sum += float(tilt @ tilt)
+        self.periods += 1
+        # inertial rates: the rate gyros (site axes) turned into world axes
+        w_platform = d.site_xmat[self.platform_site].reshape(3, 3) @ sd[self.platform_gyro]
+        w_pedestal = d.site_xmat[self.pedestal_site].reshape(3, 3) @ sd[self.pedestal_gyro]
+        self.welch.add(np.concatenate([w_platform, w_pedestal]))
+
+    def isolation_curve(self) -> tuple[np.ndarray, np.ndarray]:
+        """Frequencies [Hz] and isolation ratio [dB] up to 50 Hz (empty before 8 Welch averages)."""
+        psd = self.welch.psd()
+        if self.welch.count < 8 or not psd[:, 3:].any():  # too short, or the pedestal held still
+            return np.zeros(0), np.zeros(0)
+        f = self.welch.frequencies
+        keep = (f > 0) & (f <= CURVE_MAX_HZ)
+        platform, pedestal = psd[keep, :3].sum(axis=1), psd[keep, 3:].sum(axis=1)
+        return f[keep], 10.0 * np.log10(np.maximum(platform, 1e-300) / np.maximum(pedestal, 1e-300))
+
+    def summary(self) -> dict[str, Any]:
+        n = max(self.periods, 1)
+        f, db = self.isolation_curve()
+        points = None
+        if f.size:
+            points = {str(k): float(np.interp(k, f, db)) for k in ISOLATION_FREQUENCIES}
+        return {
+            "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
+            "platform_peak_error_rad": float(self.error_peak),
+            "pedestal_rms_angle_rad": float(np.sqrt(self.pedestal_sq_sum / n)),
+            "isolation_db": points,
+            "isolation_welch_averages": int(self.welch.count),
+            "isolation_curve_db": {"frequency_hz": f.tolist(), "isolation_db": db.tolist()},
+        }
