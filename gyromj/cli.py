@@ -39,7 +39,7 @@ def _print_summary(summary: dict) -> None:
     if "control_mode" in summary:
         settle = summary["settling_time_s"]
         line = f"  control {summary['control_mode']} ({summary['lqr_design']} LQR, weights {summary['lqr_weights']}): "
-        line += f"platform rms error {1e3 * summary['platform_rms_error_rad']:.3g} mrad"
+        line += f"ITAE {summary['platform_itae_rad_s2']:.3g} rad s^2"
         if settle is not None:
             line += f", settling {settle:.3f} s" + ("" if summary["settled"] else " (not settled)")
         if summary["tracking_error_rel"] is not None:
@@ -47,6 +47,32 @@ def _print_summary(summary: dict) -> None:
         saturated = {k: v for k, v in summary["saturation_fraction"].items() if v > 0}
         line += f", saturated: {saturated or 'never'}"
         print(line)
+    print(
+        f"  platform attitude error: rms {1e3 * summary['platform_rms_error_rad']:.3g} mrad, "
+        f"peak {1e3 * summary['platform_peak_error_rad']:.3g} mrad; "
+        f"pedestal rms inertial angle {1e3 * summary['pedestal_rms_angle_rad']:.3g} mrad"
+    )
+    for label, key in (("closed loop" if "control_mode" in summary else "", "isolation_db"),
+                       ("control off", "isolation_db_control_off")):  # fmt: skip
+        if summary.get(key):
+            points = ", ".join(f"{f} Hz {v:+.1f}" for f, v in summary[key].items())
+            print(f"  isolation {label + ' ' if label else ''}[dB]: {points}")
+    if "launches" in summary:
+        for launch in summary["launches"]:
+            left = launch["exit_time_s"]
+            fate = f"left the rail at {left:.3f} s, {launch['exit_speed_m_s']:.2f} m/s" if left else "still on the rail"
+            print(f"  {launch['missile']}: released at {launch['release_time_s']:.3f} s, {fate}")
+    if "sigma_accel_pedestal_pitch_rad_s2" in summary:
+        seeds = summary.get("launcher_per_seed")
+        over = f" (mean over seeds {', '.join(seeds)}, +- spread)" if seeds else ""
+        print(f"  launcher angular acceleration std [rad/s^2]{over}:")
+        for body in ("pedestal", "turret"):
+            parts = []
+            for axis in ("pitch", "tilt"):
+                key = f"sigma_accel_{body}_{axis}_rad_s2"
+                spread = summary.get(f"{key}_spread")
+                parts.append(f"{axis} {summary[key]:.4g}" + (f" +- {spread:.2g}" if spread is not None else ""))
+            print(f"    {body}: " + ", ".join(parts))
     if "pedestal_acc_std_rad_s2" in summary:
         acc = summary["pedestal_acc_std_rad_s2"]
         print(f"  pedestal angular acceleration std: pitch {acc['pitch']:.4g}, tilt {acc['tilt']:.4g} rad/s^2")
@@ -102,6 +128,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gyromj.mcaplog import McapLog, check_output_path, default_log_path
     from gyromj.model import build
     from gyromj.simulate import PhysicsError, run
+    from gyromj.study import Companions, companion_log_path, companions, merge
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
@@ -111,12 +138,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ValueError("--no-log cannot be combined with --out or --live")
     scene = build(s)
     log = None
+    out = None
+    source = scenarios.resolve_path(args.scenario).read_text()
+    if args.set or args.duration is not None or args.seed is not None:
+        source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
     if not args.no_log:
         out = Path(args.out) if args.out else default_log_path(s.name)
         check_output_path(out, args.force)
-        source = scenarios.resolve_path(args.scenario).read_text()
-        if args.set or args.duration is not None or args.seed is not None:
-            source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
+        for label in companions(s):
+            check_output_path(companion_log_path(out, label), args.force)
         log = McapLog(
             scene,
             out,
@@ -129,25 +159,49 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         if args.live:
             print(f"  serving live to Foxglove on ws://127.0.0.1:{args.live_port}", file=sys.stderr)
+    observers = [log] if log else []
+    recorder = None
+    if args.record_pedestal:
+        from gyromj.excitation import PedestalRecorder
+
+        record_path = _check_writable(args.record_pedestal, "--record-pedestal")
+        if record_path.suffix != ".npz":
+            raise ValueError(f"--record-pedestal {record_path}: must end in .npz")
+        recorder = PedestalRecorder(scene, record_path)
+        observers.append(recorder)
+    extra = Companions(s, out, source, force=args.force)
+    if extra.runs:
+        print(f"  companion runs in parallel: {', '.join(extra.runs)}", file=sys.stderr)
     with _StopSignal() as stop:
         try:
-            result = run(s, scene=scene, observers=[log] if log else [], stop=stop)
+            result = run(s, scene=scene, observers=observers, stop=stop)
         except PhysicsError as exc:
+            extra.cancel()
             if log is not None:
                 log.close({"diverged": str(exc), "sim_time_s": exc.sim_time})
                 print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
             raise
         except BaseException:
+            extra.cancel()
             if log is not None:
                 log.close()
             raise
-    summary = result.summary
+        if stop.received is not None:
+            extra.cancel()
+            summary = result.summary
+        else:
+            summary = merge(s, result.summary, extra.gather())
     if log is not None:
         summary["log"] = str(log.path)
         log.close(summary)
     _print_summary(summary)
     if log is not None:
         print(f"  log written to {log.path}")
+    for label, companion in summary.get("companion_runs", {}).items():
+        fate = f"error: {companion['error']}" if companion["error"] else f"log {companion['log'] or '(none)'}"
+        print(f"  companion {label}: {fate}")
+    if recorder is not None:
+        print(f"  pedestal motion recorded to {recorder.save()}")
     if summary_path is not None:
         summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         print(f"  summary written to {summary_path}")
@@ -366,6 +420,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
     p.add_argument("--seed", type=int, metavar="N", help="seed (overrides the scenario)")
     p.add_argument("--summary-json", metavar="FILE", help="write the summary figures to FILE as JSON")
+    p.add_argument(
+        "--record-pedestal", metavar="FILE.npz", help="record the pedestal's inertial motion (for excitation.source)"
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the bundled scenarios")

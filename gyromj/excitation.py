@@ -1,6 +1,11 @@
-"""Prescribed (kinematic) pedestal motion: band-limited random pitch and tilt (paper Figs. 17-18).
+"""Prescribed (kinematic) pedestal motion, recorded or band-limited random (paper Figs. 17-18).
 
-Each axis follows theta(t) = theta_0 - sum_i A / w_i^2 sin(w_i t + phi_i), whose acceleration
+A recording (``excitation.source = "recorded"``) is the pedestal's inertial pitch and tilt and their
+rates, once per control period, written by ``gyromj run SCENARIO --record-pedestal FILE.npz``
+(:class:`PedestalRecorder`); the replay follows its angles and rates, with the accelerations from the
+rates' differences, from ``recording_start`` on.
+
+Otherwise each axis follows theta(t) = theta_0 - sum_i A / w_i^2 sin(w_i t + phi_i), whose acceleration
 sum_i A sin(w_i t + phi_i) has the stated standard deviation over the run (A scaled to it on the
 control-period grid of [0, duration]), with frequencies drawn uniformly in the band and phases
 uniformly (numpy's default_rng of the seed).
@@ -11,10 +16,20 @@ correction of drift: the pedestal then moves as prescribed, the platform's react
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import mujoco
 import numpy as np
 
 from gyromj.model import Scene
+from gyromj.scenario import ConfigError
+from gyromj.signals import quat_to_euler
+
+
+def _sensor_slice(m: mujoco.MjModel, name: str) -> slice:
+    s = m.sensor(name)
+    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
 
 AXES = ("pedestal_pitch", "pedestal_tilt")
 
@@ -31,6 +46,7 @@ class PedestalExcitation:
         self.dofs = np.array([m.joint(j).dofadr[0] for j in AXES])
         self.qadr = np.array([m.joint(j).qposadr[0] for j in AXES])
         self.q0 = start.qpos[self.qadr].copy()
+        self.recording = load_recording(e.recording, e.recording_start, s.duration) if e.source == "recorded" else None
         self.omega, self.amplitude, self.phase = [], [], []
         t = np.arange(0.0, s.duration, self.dt)
         for sigma in (e.pitch_acc_std, e.tilt_acc_std):
@@ -52,6 +68,11 @@ class PedestalExcitation:
 
     def desired(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired pedestal [pitch, tilt] angle, rate and acceleration at time t."""
+        if self.recording is not None:
+            r = self.recording
+            at = [np.array([np.interp(t, r["t"], r[f"{axis}_{kind}"]) for axis in ("pitch", "tilt")])
+                  for kind in ("angle", "rate", "acc")]  # fmt: skip
+            return self.q0 + at[0], at[1], at[2]
         q, v, a = self.q0.copy(), np.zeros(2), np.zeros(2)
         for k in range(2):
             w, amp, ph = self.omega[k], self.amplitude[k], self.phase[k]
@@ -83,3 +104,61 @@ class PedestalExcitation:
         n = max(self.samples, 1)
         std = np.sqrt(np.maximum(self.acc_sq_sum / n - (self.acc_sum / n) ** 2, 0.0))
         return {"pedestal_acc_std_rad_s2": {"pitch": float(std[0]), "tilt": float(std[1])}}
+
+
+RECORDED = ("angle", "rate")
+
+
+def load_recording(path: str, start: float, duration: float) -> dict[str, np.ndarray]:
+    """A pedestal recording from ``start`` on, on the replay's clock (t = 0 at start)."""
+    if not path:
+        raise ConfigError("excitation.recording: source = 'recorded' needs the path of a recording (.npz)")
+    if not Path(path).is_file():
+        raise ConfigError(f"excitation.recording: {path!r} does not exist")
+    try:
+        with np.load(path) as data:
+            r = {k: np.asarray(data[k], dtype=float) for k in data.files if k != "meta"}
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"excitation.recording: {path!r} is not a pedestal recording ({exc})") from None
+    needed = ["t"] + [f"{axis}_{kind}" for axis in ("pitch", "tilt") for kind in RECORDED]
+    if any(k not in r for k in needed):
+        raise ConfigError(f"excitation.recording: {path!r} lacks {', '.join(k for k in needed if k not in r)}")
+    if r["t"][-1] < start + duration - 1e-9:
+        raise ConfigError(
+            f"excitation.recording: {path!r} covers {r['t'][-1]:.3f} s, less than recording_start + duration "
+            f"= {start + duration:.3f} s"
+        )
+    keep = r["t"] >= start - 1e-9
+    out = {k: v[keep] for k, v in r.items()}
+    out["t"] = out["t"] - out["t"][0]
+    for axis in ("pitch", "tilt"):
+        out[f"{axis}_angle"] = out[f"{axis}_angle"] - out[f"{axis}_angle"][0]  # from the operating point
+        out[f"{axis}_acc"] = np.gradient(out[f"{axis}_rate"], out["t"])
+    return out
+
+
+class PedestalRecorder:
+    """Observer: the pedestal's inertial pitch and tilt (from its attitude at the start) and its rates
+    about the world's y and x axes, once per control period; ``save`` writes them to an .npz file."""
+
+    def __init__(self, scene: Scene, path: Path):
+        m = scene.model
+        self.path = path
+        self.quat = _sensor_slice(m, "pedestal_attitude")
+        self.gyro = _sensor_slice(m, "pedestal_imu_gyro")
+        self.site = m.site("pedestal_imu").id
+        self.rows: list[tuple[float, ...]] = []
+        self.scene = scene
+
+    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+        roll, pitch, _ = quat_to_euler(d.sensordata[self.quat][None, :])[0]
+        rate = d.site_xmat[self.site].reshape(3, 3) @ d.sensordata[self.gyro]
+        self.rows.append((d.time, pitch, roll, rate[1], rate[0]))
+
+    def save(self) -> Path:
+        rows = np.array(self.rows)
+        s = self.scene.scenario
+        meta = json.dumps({"scenario": s.name, "seed": s.seed, "parameters": s.flat()}, default=str)
+        angles = {"pitch_angle": rows[:, 1] - rows[0, 1], "tilt_angle": rows[:, 2] - rows[0, 2]}
+        np.savez_compressed(self.path, t=rows[:, 0], pitch_rate=rows[:, 3], tilt_rate=rows[:, 4], meta=meta, **angles)
+        return self.path

@@ -272,13 +272,19 @@ class Excitation(Section):
     """Prescribed pedestal motion (the paper's kinematic excitation, Figs. 17-18).
 
     With kind = "pedestal" the vehicle, the turret (rigid on the pedestal) and the missiles are held and
-    the pedestal's pitch and tilt follow band-limited random angular accelerations: sums of sinusoids
-    of random frequency in the band and random phase (from the seed), scaled to the stated standard
-    deviations. The pedestal is driven by inverse dynamics with a stiff correction, once per control
+    the pedestal's pitch and tilt follow either a recording of the pedestal's inertial motion (source =
+    "recorded", e.g. from launcher-vibration) or band-limited random angular accelerations: sums of
+    sinusoids of random frequency in the band and random phase (from the seed), scaled to the stated
+    standard deviations. The pedestal is driven by inverse dynamics with a stiff correction, once per control
     period; the summary reports the standard deviations it actually reached.
     """
 
     kind: Literal["none", "pedestal"] = q("none", "-", "none, or the prescribed random pedestal motion")
+    source: Literal["synthetic", "recorded"] = q(
+        "synthetic", "-", "random sinusoids (below), or a recording of the pedestal's motion (`gyromj run --record-pedestal`)"
+    )
+    recording: str = q("", "-", "the recording (.npz; in a scenario file: relative to its folder)")
+    recording_start: float = q(1.0, "s", "where in the recording the replay starts", ge=0)
     pitch_acc_std: float = q(11.5348, "rad/s^2", "P: the paper's pedestal pitch figure (§3)", ge=0)
     tilt_acc_std: float = q(7.9355, "rad/s^2", "P: the paper's pedestal tilt figure (§3)", ge=0)
     band: list[Positive] = qv(

@@ -5,7 +5,9 @@
 * ``correction_moments.png``: correction-motor torques, applied, feedforward and correction (Figs. 16, 20);
 * ``launcher_accelerations.png``: pedestal and turret inertial angular accelerations in pitch and tilt
   with their standard deviations (Figs. 6-7);
-* ``platform_path.png``: the platform's (yaw, pitch) path against the reference (Fig. 19).
+* ``platform_path.png``: the platform's (yaw, pitch) path against the reference (Fig. 19);
+* ``isolation.png``: the isolation ratio (platform over pedestal inertial rate), closed loop and with
+  control off, 0.5-50 Hz, from the run's summary (when the run measured it).
 """
 
 from __future__ import annotations
@@ -16,9 +18,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import json  # noqa: E402
+
 import numpy as np  # noqa: E402
 
 from gyromj.logread import read_series  # noqa: E402
+from gyromj.mcaplog import METADATA_SUMMARY  # noqa: E402
 from gyromj.model import CORRECTION_MOTORS  # noqa: E402
 
 TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"]
@@ -83,13 +88,19 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     ax[0].set_title(f"{title}: correction moments")
     written.append(_save(fig, out_dir / "correction_moments.png"))
 
+    summary = {k: json.loads(v) for k, v in info.metadata.get(METADATA_SUMMARY, {}).items()}
     launcher = series["/launcher/state"]
     fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
     for col, body in enumerate(("pedestal", "turret")):
         for row, axis in enumerate(("pitch", "tilt")):
             values = launcher[f"{body}.{axis}_acc"]
             ax[row, col].plot(launcher["t"], values, lw=0.6)
-            ax[row, col].set_title(f"{body} {axis}: σ = {np.std(values):.3g} rad/s²", fontsize=9)
+            key = f"sigma_accel_{body}_{axis}_rad_s2"
+            if key in summary:  # the run's own figure: 100 Hz low-pass over the launch window (gyromj.statistics)
+                label = f"σ = {summary[key]:.3g} rad/s² (filtered, launch window)"
+            else:
+                label = f"σ = {np.std(values):.3g} rad/s² (raw)"
+            ax[row, col].set_title(f"{body} {axis}: {label}", fontsize=9)
             ax[row, col].set_ylabel("angular acceleration [rad/s²]")
     for a in ax[1]:
         a.set_xlabel("t [s]")
@@ -105,7 +116,27 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     ax.legend()
     ax.set_title(f"{title}: platform path")
     written.append(_save(fig, out_dir / "platform_path.png"))
+    curve = summary.get("isolation_curve_db") or {}
+    if curve.get("frequency_hz"):
+        written.append(plot_isolation(curve, title, out_dir / "isolation.png"))
     return written
+
+
+def plot_isolation(curve: dict, title: str, path: Path) -> Path:
+    """The isolation ratio in dB against frequency, closed loop and (if measured) with control off."""
+    f = np.asarray(curve["frequency_hz"])
+    fig, ax = plt.subplots(figsize=(8, 5))
+    ax.semilogx(f, curve["isolation_db"], "o-", ms=3, label="closed loop")
+    if curve.get("control_off_db"):
+        ax.semilogx(f, curve["control_off_db"], "s--", ms=3, label="control off (same seed)")
+    ax.axhline(-20.0, color="k", lw=0.8, ls=":", label="-20 dB")
+    ax.set_xlim(0.5, 50.0)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("platform / pedestal inertial rate [dB]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title(f"{title}: isolation (Welch)")
+    return _save(fig, path)
 
 
 def disturbance_rejection(lin, gains, freqs_hz: np.ndarray, base_joint: str, platform_joint: str) -> np.ndarray:

@@ -32,7 +32,7 @@ from gyromj.parameters import (
     q,
 )
 
-DEFAULT_SCENARIO = "bump"
+DEFAULT_SCENARIO = "battlefield"
 
 
 class ConfigError(ValueError):
@@ -153,6 +153,11 @@ def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str,
         beside = path.parent / weights  # a weights file named in a scenario file lies beside it
         if beside.is_file():
             raw["control"]["weights"] = str(beside)
+    recording = raw.get("excitation", {}).get("recording") if isinstance(raw.get("excitation"), dict) else None
+    if isinstance(recording, str) and recording and not Path(recording).is_absolute():
+        beside = path.parent / recording  # so is a recorded excitation
+        if beside.is_file():
+            raw["excitation"]["recording"] = str(beside)
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(raw, key, value)
