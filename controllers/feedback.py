@@ -7,8 +7,10 @@ acceleration sensors. Noise and bias per sensor are scenario options (off by def
 
 u = u_p + u_k, each term switched by ``control.mode``:
 
-* u_p: ``mj_inverse`` on a copy of the model (friction off: Coulomb friction is the disturbance the
-  correction handles) at the current base motion and the desired platform and gyro motion;
+* u_p: ``mj_inverse`` on a copy of the model (Coulomb friction off: the engine's friction loss is a
+  constraint, without an inverse) at the current base motion and the desired platform and gyro motion,
+  plus, with ``control.friction_feedforward``, the model's friction loss times tanh(v / v_s) along each
+  joint's desired relative rate v (the friction the desired motion meets);
 * u_k = -K (x - x_p), K from :mod:`gyromj.controllers.lqr` on the engine's linearisation
   (:func:`gyromj.controllers.linearize.controlled_subsystem`).
 
@@ -121,6 +123,10 @@ class PlatformController:
         self.ff_model = copy.deepcopy(believed.model)
         self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
         self.ff_data = mujoco.MjData(self.ff_model)
+        # Programmed control of the friction: the model's friction loss on each motor's joint.
+        motor_dofs = np.array([m.joint(j).dofadr[0] for j in CORRECTION_MOTORS])
+        self.friction = believed.model.dof_frictionloss[motor_dofs].copy() if s.control.friction_feedforward else None
+        self.friction_velocity = s.control.friction_velocity
         self.s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
         self.s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
         # Motor k drives SUBSYSTEM_JOINTS[motor_joint[k]] (motor names are their joints' names).
@@ -209,7 +215,12 @@ class PlatformController:
         dd.qvel[self.ff_gyro_v] = 0.0
         dd.qacc[self.ff_gyro_v] = 0.0
         mujoco.mj_inverse(m, dd)
-        return dd.qfrc_inverse[self.s_dofs][self.motor_joint]
+        u = dd.qfrc_inverse[self.s_dofs][self.motor_joint]
+        if self.friction is not None:
+            # the bearings' Coulomb friction along the desired relative motion, smoothed near rest
+            rel = dd.qvel[self.s_dofs][self.motor_joint]
+            u = u + self.friction * np.tanh(rel / self.friction_velocity)
+        return u
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         ref, ref_rate, ref_acc = self.reference(d.time)

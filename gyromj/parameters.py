@@ -334,6 +334,12 @@ class Control(Section):
     model_inertia_error: float = q(
         0.0, "-", "relative error of every inertia in the controller's model (0.1: 10 % too large)", gt=-0.9, lt=10
     )
+    friction_feedforward: bool = q(
+        True, "-", "programmed control includes the bearings' Coulomb friction along the desired relative motion"
+    )
+    friction_velocity: float = q(
+        1e-3, "rad/s", "estimate: relative rate below which that friction term is smoothed (tanh)", gt=0
+    )
     angle_noise: float = q(0.0, "rad", "standard deviation of the angle sensors' white noise", ge=0)
     rate_noise: float = q(0.0, "rad/s", "standard deviation of the rate sensors' white noise", ge=0)
     angle_bias: float = q(0.0, "rad", "constant bias of every angle sensor")

@@ -55,6 +55,7 @@ class LauncherVibration:
         self.sum = np.zeros(4)
         self.sum_sq = np.zeros(4)
         self.samples = 0
+        self.last = self.window[0]
 
     @staticmethod
     def measurable(s) -> bool:
@@ -76,12 +77,13 @@ class LauncherVibration:
             self.sum += filtered[0]
             self.sum_sq += filtered[0] ** 2
             self.samples += 1
+            self.last = t
 
     def summary(self) -> dict[str, Any]:
         n = max(self.samples, 1)
         std = np.sqrt(np.maximum(self.sum_sq / n - (self.sum / n) ** 2, 0.0))
         out: dict[str, Any] = {f"sigma_accel_{k}_rad_s2": float(v) for k, v in zip(self.KEYS, std)}
-        out["launcher_window_s"] = [float(self.window[0]), float(min(self.window[1], self.samples * self.dt))]
+        out["launcher_window_s"] = [float(self.window[0]), float(self.last)]  # as far as the run got
         return out
 
 
@@ -112,9 +114,10 @@ class StreamingWelch:
         return np.fft.rfftfreq(self.segment, 1.0 / self.fs)
 
     def psd(self) -> np.ndarray:
-        """One-sided PSD of each channel (the scale cancels in the ratios used here)."""
-        scale = 2.0 / (self.fs * (self.window**2).sum() * max(self.count, 1))
-        return self.power * scale
+        """One-sided PSD of each channel, scaled as scipy.signal.welch's 'density'."""
+        psd = self.power / (self.fs * (self.window**2).sum() * max(self.count, 1))
+        psd[1 : None if self.segment % 2 else -1] *= 2.0  # one-sided: all but DC (and Nyquist) doubled
+        return psd
 
 
 class Stabilisation:

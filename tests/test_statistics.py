@@ -1,0 +1,79 @@
+"""The run's statistics against their definitions: streaming Welch against scipy, the launcher's filtered
+acceleration figures against an offline computation, and the companion runs' bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from gyromj.statistics import LauncherVibration, StreamingWelch
+from gyromj.study import CONTROL_OFF, companions, merge
+
+from helpers import scenario
+
+
+def test_streaming_welch_equals_scipy(rng):
+    fs, segment = 1000.0, 1000
+    x = rng.normal(size=(20_500, 2))
+    welch = StreamingWelch(segment, 2, fs)
+    for row in x:
+        welch.add(row)
+    used = segment // 2 * (welch.count + 1)  # the samples of the complete segments
+    f, expected = signal.welch(x[:used], fs=fs, window="hann", nperseg=segment, noverlap=segment // 2, axis=0)
+    assert welch.count == 40
+    assert np.allclose(welch.frequencies, f)
+    assert np.allclose(welch.psd(), expected, rtol=1e-10)
+
+
+def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
+    # Run the vibration statistics beside an observer that keeps the raw gyro samples, then compute the
+    # stated method offline (difference, 4th-order Butterworth at 100 Hz, std over the window).
+    s = scenario(
+        "road.profile='iso8608'", "vehicle.speed=10.0", "missiles.launch_count=2", "missiles.first_launch=1.2",
+        "missiles.launch_interval=0.3", "duration=3.5", "sim.integrator='implicit'", "sim.timestep=0.001",
+        "sim.progress=false", name="rest",
+    )  # fmt: skip
+    from gyromj.model import build
+    from gyromj.simulate import run
+
+    scene = build(s)
+    rows = []
+    result = run(s, scene=scene, observers=[lambda sc, d: rows.append((d.time, *d.sensor("pedestal_imu_gyro").data))])
+    t, w = np.array(rows)[:, 0], np.array(rows)[:, 1:]
+    acc = np.diff(w, axis=0) / s.sim.ctrl_dt
+    filtered = signal.sosfilt(signal.butter(4, 100.0, fs=1000.0, output="sos"), acc, axis=0)
+    start, end = 1.2 - 1.0, 1.5 + 2.0
+    inside = (t[1:] >= start - 1e-9) & (t[1:] <= end + 1e-9)
+    assert result.summary["sigma_accel_pedestal_pitch_rad_s2"] == pytest.approx(filtered[inside, 1].std(), rel=1e-9)
+    assert result.summary["sigma_accel_pedestal_tilt_rad_s2"] == pytest.approx(filtered[inside, 0].std(), rel=1e-9)
+    assert result.summary["launcher_window_s"] == pytest.approx([start, min(end, t[-1])])
+
+
+def test_companions_and_merge():
+    s = scenario("study.seeds=3", "study.control_off_baseline=true", "control.mode='both'", "seed=4")
+    runs = companions(s)
+    assert list(runs) == ["seed5", "seed6", CONTROL_OFF]
+    assert [runs[k].seed for k in runs] == [5, 6, 4]
+    assert runs[CONTROL_OFF].control.mode == "none" and runs["seed5"].control.mode == "both"
+    keys = [f"sigma_accel_{k}_rad_s2" for k in LauncherVibration.KEYS]
+
+    def fake(seed, value):
+        return {"seed": seed, **{k: value for k in keys}, "isolation_db": {"1": value},
+                "platform_rms_error_rad": value, "isolation_curve_db": {"frequency_hz": [1.0], "isolation_db": [value]}}  # fmt: skip
+
+    merged = merge(s, fake(4, 1.0), {"seed5": fake(5, 2.0), "seed6": fake(6, 3.0), CONTROL_OFF: fake(4, -5.0)})
+    assert merged[keys[0]] == pytest.approx(2.0)
+    assert merged[f"{keys[0]}_spread"] == pytest.approx(1.0)  # sample standard deviation over the seeds
+    assert list(merged["launcher_per_seed"]) == ["4", "5", "6"]
+    assert merged["isolation_db_control_off"] == {"1": -5.0}
+    assert merged["isolation_curve_db"]["control_off_db"] == [-5.0]
+    failed = merge(s, fake(4, 1.0), {"seed5": {"error": "PhysicsError: boom"}})
+    assert failed["companion_runs"]["seed5"]["error"] == "PhysicsError: boom"
+    assert failed[f"{keys[0]}_spread"] == 0.0
+
+
+def test_no_companions_without_a_study():
+    assert companions(scenario()) == {}
+    # the baseline is of a controlled run only
+    assert companions(scenario("study.control_off_baseline=true", "control.mode='none'")) == {}
