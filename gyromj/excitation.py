@@ -31,6 +31,7 @@ def _sensor_slice(m: mujoco.MjModel, name: str) -> slice:
     s = m.sensor(name)
     return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
 
+
 AXES = ("pedestal_pitch", "pedestal_tilt")
 
 

@@ -397,15 +397,14 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     def present(name: str) -> bool:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0
 
-    for name, angle in zip(PLATFORM_JOINTS, s.platform.initial_angles):
-        if present(name):
-            data.joint(name).qpos = angle
     if equilibrium and any(present(j) for j in LAUNCHER_JOINTS):
         wheels = [model.body(f"wheel_{c}").id for c in CORNERS]
         mocap = [model.body(f"road_{c}").mocapid[0] for c in CORNERS]
         for _ in range(3):  # the road points follow the wheels' small horizontal shift under load
             static_equilibrium(model, data, [j for j in LAUNCHER_JOINTS if present(j)])
             data.mocap_pos[mocap, :2] = data.xpos[wheels, :2]
+    if all(present(j) for j in PLATFORM_JOINTS):
+        set_platform_attitude(model, data, s.platform.initial_angles)
     for name, gyro in zip(SPIN_JOINTS, (s.gyro1, s.gyro2)):
         if present(name):
             data.joint(name).qvel = gyro.spin_rate
@@ -421,6 +420,26 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     )
     model = compile_spec(spec)
     return Scene(scenario=s, spec=spec, model=model)
+
+
+def set_platform_attitude(model: mujoco.MjModel, data: mujoco.MjData, angles: Iterable[float]) -> None:
+    """Turn the platform's gimbals so that its inertial attitude (yaw, pitch, roll, z-y-x) is ``angles``
+    whatever the base's static pose: a few fixed-point steps, each joint taking its axis's remainder."""
+    from gyromj.signals import quat_to_euler
+
+    yaw, pitch, roll = angles
+    target = np.array([roll, pitch, yaw])  # quat_to_euler's order
+    qadr = [model.joint(j).qposadr[0] for j in ("platform_roll", "platform_pitch", "platform_yaw")]
+    sensor = model.sensor("platform_attitude")
+    attitude = slice(int(sensor.adr[0]), int(sensor.adr[0] + 4))
+    data.qpos[qadr] = target
+    for _ in range(20):
+        mujoco.mj_forward(model, data)
+        error = target - quat_to_euler(data.sensordata[attitude][None, :])[0]
+        data.qpos[qadr] += error
+        if np.max(np.abs(error)) < 1e-12:
+            break
+    mujoco.mj_forward(model, data)
 
 
 def static_equilibrium(

@@ -113,9 +113,7 @@ class Road(Section):
         json_schema_extra={"unit": "-"},
     )
     waviness: float = q(2.0, "-", "V: ISO 8608 waviness w (slope spectrum flat for w = 2)", gt=0, le=4)
-    band: list[Positive] = qv(
-        [0.011, 2.83], "cycle/m", "R: the usual ISO 8608 band (domain.md §3.1)", n=2
-    )
+    band: list[Positive] = qv([0.011, 2.83], "cycle/m", "R: the usual ISO 8608 band (domain.md §3.1)", n=2)
     length: float = q(2000.0, "m", "estimate: period of the random profile (longer runs repeat it)", gt=0)
     resolution: float = q(0.01, "m", "estimate: sample spacing of the profile (35 samples per shortest wave)", gt=0)
     coherence_omega: float = q(
@@ -142,10 +140,16 @@ class Pedestal(Section):
     pitch_inertia: float = q(55.0, "kg m^2", "D: I_wz, about the lateral axis (domain.md §0)", gt=0)
     yaw_inertia: float = q(60.0, "kg m^2", "estimate: about the vertical axis (not a DOF)", gt=0)
     mount_half_length: float = q(0.6, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
-    mount_half_width: float = q(0.5, "m", "D: b of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_width: float = q(
+        0.67, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); domain.md §2: 0.5", gt=0
+    )
     mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
-    mount_stiffness: list[Positive] = qv([1.5e5] * 4, "N/m", "D: k_w11..k_w14 (domain.md §0)", n=4)
-    mount_damping: list[NonNegative] = qv([600.0] * 4, "N s/m", "D: c_w11..c_w14 (domain.md §0)", n=4)
+    mount_stiffness: list[Positive] = qv(
+        [2.19e6] * 4, "N/m", "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (README); domain.md §0: 1.5e5", n=4
+    )
+    mount_damping: list[NonNegative] = qv(
+        [820.0] * 4, "N s/m", "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (README); domain.md §0: 600", n=4
+    )
     com_height: float = q(0.35, "m", "estimate: S_w above the elements' upper ends", gt=0)
     size: list[float] = qv([1.4, 1.2, 0.7], "m", "estimate: visual box (length, width, height)")
     turret_mount_height: float = q(0.4, "m", "estimate: upper deck (turret elements' lower ends) above S_w", gt=0)
@@ -179,10 +183,16 @@ class Turret(Section):
     rail_guide_com: list[float] = qv([0.15, 0.0, 0.0], "m", "estimate: CoM of the rails from the trunnion, rail frame")
     rail_guide_size: list[float] = qv([1.7, 0.75, 0.5], "m", "estimate: visual box around the four rails")
     mount_half_length: float = q(0.5, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
-    mount_half_width: float = q(0.45, "m", "D: b of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_width: float = q(
+        0.37, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); domain.md §2: 0.45", gt=0
+    )
     mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
-    mount_stiffness: list[Positive] = qv([1.0e6] * 4, "N/m", "D: k_w21..k_w24 (domain.md §0)", n=4)
-    mount_damping: list[NonNegative] = qv([2500.0] * 4, "N s/m", "D: c_w21..c_w24 (domain.md §0)", n=4)
+    mount_stiffness: list[Positive] = qv(
+        [1.25e6] * 4, "N/m", "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (README); domain.md §0: 1e6", n=4
+    )
+    mount_damping: list[NonNegative] = qv(
+        [406.0] * 4, "N s/m", "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (README); domain.md §0: 2500", n=4
+    )
     tgp_position: list[float] = qv(
         [0.0, 0.0, 0.1], "m", "estimate: the gyro platform's centre of rotation in the turret frame (option)"
     )
@@ -260,7 +270,11 @@ class Platform(Section):
     bearing_friction: float = q(0.1, "N m", "D: M_r, bearing and cable friction 0.1-1 N m (domain.md §1.3)", ge=0)
     tilt_range: float = q(0.5, "rad", "estimate: pitch and roll stops at +-29 deg; yaw is unlimited", gt=0, le=1.5)
     motor_limit: float = q(5.0, "N m", "D: platform unloading motor +-5 N m (domain.md §0)", gt=0)
-    initial_angles: list[float] = qv([0.0, 0.0, 0.0], "rad", "scenario setting: yaw, pitch, roll at t = 0")
+    initial_angles: list[float] = qv(
+        [0.0, 0.0, 0.0],
+        "rad",
+        "scenario setting: inertial yaw, pitch, roll at t = 0 (the gimbals turn to it on the static pose)",
+    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -281,7 +295,9 @@ class Excitation(Section):
 
     kind: Literal["none", "pedestal"] = q("none", "-", "none, or the prescribed random pedestal motion")
     source: Literal["synthetic", "recorded"] = q(
-        "synthetic", "-", "random sinusoids (below), or a recording of the pedestal's motion (`gyromj run --record-pedestal`)"
+        "synthetic",
+        "-",
+        "random sinusoids (below), or a recording of the pedestal's motion (`gyromj run --record-pedestal`)",
     )
     recording: str = q("", "-", "the recording (.npz; in a scenario file: relative to its folder)")
     recording_start: float = q(1.0, "s", "where in the recording the replay starts", ge=0)
@@ -356,10 +372,14 @@ class Study(Section):
 
     seeds: int = q(1, "-", "runs on seeds seed, seed+1, ...; launcher figures are their mean and spread", ge=1, le=64)
     control_off_baseline: bool = q(False, "-", "also run the same seed with control.mode = none (isolation)")
-    accel_lowpass: float = q(100.0, "Hz", "P-like: launcher accelerations low-passed here (4th-order Butterworth)", gt=0)
+    accel_lowpass: float = q(
+        100.0, "Hz", "P-like: launcher accelerations low-passed here (4th-order Butterworth)", gt=0
+    )
     window_before: float = q(1.0, "s", "launcher statistics start this long before the first launch", ge=0)
     window_after: float = q(2.0, "s", "and end this long after the last launch", ge=0)
-    welch_segment: float = q(1.0, "s", "Welch segment of the isolation spectra (1 Hz resolution), Hann, 50 % overlap", gt=0)
+    welch_segment: float = q(
+        1.0, "s", "Welch segment of the isolation spectra (1 Hz resolution), Hann, 50 % overlap", gt=0
+    )
 
 
 # --------------------------------------------------------------------------------------------------

@@ -91,7 +91,9 @@ class RoadProfile:
         fade = np.clip(u / road.fade_in, 0.0, 1.0) if road.fade_in > 0 else (u >= 0).astype(float)
         fade = 0.5 - 0.5 * np.cos(np.pi * fade)
         if road.profile == "washboard":
-            return fade * road.washboard_amplitude * np.sin(2.0 * np.pi * np.maximum(u, 0.0) / road.washboard_wavelength)
+            return (
+                fade * road.washboard_amplitude * np.sin(2.0 * np.pi * np.maximum(u, 0.0) / road.washboard_wavelength)
+            )
         return fade * self.sample(np.maximum(u, 0.0), side)
 
     def sample(self, distance: np.ndarray, side: np.ndarray) -> np.ndarray:

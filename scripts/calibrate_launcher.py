@@ -74,7 +74,10 @@ class Evaluator:
         cost = float(np.sum(np.log(ratio) ** 2))
         self.count += 1
         print(
-            f"{self.count:3d} " + " ".join(f"{v:10.4g}" for v in values) + " | " + " ".join(f"{r:6.3f}" for r in ratio)
+            f"{self.count:3d} "
+            + " ".join(f"{v:10.4g}" for v in values)
+            + " | "
+            + " ".join(f"{r:6.3f}" for r in ratio)
             + f" | cost {cost:.4f}",
             flush=True,
         )
@@ -85,7 +88,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--evaluations", type=int, default=80)
     parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--start", type=float, nargs=len(PARAMETERS), metavar="X", help="start: " + ", ".join(PARAMETERS))
+    parser.add_argument(
+        "--start", type=float, nargs=len(PARAMETERS), metavar="X", help="start: " + ", ".join(PARAMETERS)
+    )
     parser.add_argument("--set", action="append", default=[], help="extra scenario override (repeatable)")
     parser.add_argument("--check", action="store_true", help="only print the figures at the scenario's values")
     parser.add_argument("--sensitivity", action="store_true", help="d log(figure) / d log(parameter), +-20 %")
@@ -104,7 +109,9 @@ def main() -> None:
         ev = Evaluator(args.seeds, pool, tuple(args.set))
         if args.check:
             f = ev.figures(as_overrides(start))
-            print("figures:    " + ", ".join(f"{k} {v:.4g} ({v / PAPER[k]:.3f} of the paper's)" for k, v in zip(PAPER, f)))
+            print(
+                "figures:    " + ", ".join(f"{k} {v:.4g} ({v / PAPER[k]:.3f} of the paper's)" for k, v in zip(PAPER, f))
+            )
         elif args.sensitivity:
             base = ev.figures(as_overrides(start))
             print("d log(figure) / d log(parameter), centred at +-20 %:")
@@ -119,8 +126,8 @@ def main() -> None:
         else:
             x0 = np.log(start)
             simplex = np.vstack([x0] + [x0 + 0.2 * np.eye(len(x0))[i] for i in range(len(x0))])  # +22 % steps
-            result = minimize(ev.cost, x0, method="Nelder-Mead",
-                              options={"maxfev": args.evaluations, "initial_simplex": simplex, "fatol": 1e-4})  # fmt: skip
+            options = {"maxfev": args.evaluations, "initial_simplex": simplex, "fatol": 1e-4}
+            result = minimize(ev.cost, x0, method="Nelder-Mead", options=options)
             best = np.exp(result.x)
             print("best: " + ", ".join(f"{k} = {v:.4g}" for k, v in zip(PARAMETERS, best)) + f", cost {result.fun:.4f}")
     print(f"{time.perf_counter() - t0:.0f} s")

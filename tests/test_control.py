@@ -119,10 +119,37 @@ def test_corrective_control_lowers_the_error_under_pedestal_excitation_tenfold()
     }
     ratio = runs["feedforward"]["platform_rms_error_rad"] / runs["both"]["platform_rms_error_rad"]
     assert ratio >= 10.0  # at least 20 dB, same seed
-    # the drive reaches the paper's pedestal figures (within 5 %: the drift correction adds a little)
+    # the drive replays the recording: its acceleration figures are the recording's over the same span
+    from gyromj.excitation import load_recording
+    from gyromj.scenario import load
+
+    e = load("pedestal-excitation").excitation
+    recording = load_recording(e.recording, e.recording_start, 3.0)
+    span = recording["t"] < 3.0
     reached = runs["both"]["pedestal_acc_std_rad_s2"]
+    assert reached["pitch"] == pytest.approx(recording["pitch_acc"][span].std(), rel=0.05)
+    assert reached["tilt"] == pytest.approx(recording["tilt_acc"][span].std(), rel=0.05)
+
+
+def test_synthetic_pedestal_drive_reaches_the_paper_figures():
+    # within 5 %: the drift correction adds a little
+    reached = summary(
+        "pedestal-excitation", "duration=2.0", "excitation.source='synthetic'", "control.mode='feedforward'"
+    )["pedestal_acc_std_rad_s2"]
     assert reached["pitch"] == pytest.approx(11.5348, rel=0.05)
     assert reached["tilt"] == pytest.approx(7.9355, rel=0.05)
+
+
+def test_recording_errors_name_the_field(tmp_path):
+    from gyromj.scenario import ConfigError
+
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not an npz")
+    for value, message in ((str(tmp_path / "missing.npz"), "does not exist"), (str(bad), "not a pedestal recording")):
+        with pytest.raises(ConfigError, match=f"excitation.recording.*{message}"):
+            summary("pedestal-excitation", "duration=0.1", f"excitation.recording='{value}'")
+    with pytest.raises(ConfigError, match="covers"):
+        summary("pedestal-excitation", "duration=30.0")
 
 
 def test_the_bundled_optimized_weights_beat_the_initial_ones_on_an_unseen_seed():

@@ -18,9 +18,7 @@ FAST = ["sim.integrator='implicit'", "sim.timestep=0.001", "sim.ctrl_dt=0.001", 
 
 
 def launch_once(*overrides: str) -> tuple[dict, object]:
-    s = scenario(
-        "fixed_base=true", "missiles.launch_count=1", "missiles.first_launch=0.05", "duration=0.3", *overrides
-    )
+    s = scenario("fixed_base=true", "missiles.launch_count=1", "missiles.first_launch=0.05", "duration=0.3", *overrides)
     result = run(s)
     (launch,) = result.summary["launches"]
     return launch, s

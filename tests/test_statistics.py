@@ -59,8 +59,9 @@ def test_companions_and_merge():
     keys = [f"sigma_accel_{k}_rad_s2" for k in LauncherVibration.KEYS]
 
     def fake(seed, value):
-        return {"seed": seed, **{k: value for k in keys}, "isolation_db": {"1": value},
-                "platform_rms_error_rad": value, "isolation_curve_db": {"frequency_hz": [1.0], "isolation_db": [value]}}  # fmt: skip
+        curve = {"frequency_hz": [1.0], "isolation_db": [value]}
+        figures = {"isolation_db": {"1": value}, "platform_rms_error_rad": value, "isolation_curve_db": curve}
+        return {"seed": seed, **{k: value for k in keys}, **figures}
 
     merged = merge(s, fake(4, 1.0), {"seed5": fake(5, 2.0), "seed6": fake(6, 3.0), CONTROL_OFF: fake(4, -5.0)})
     assert merged[keys[0]] == pytest.approx(2.0)
