@@ -97,16 +97,26 @@ def tune(
     holdout_seed: int | None = None,
     max_evaluations: int = 60,
     progress=print,
+    executor=None,
 ) -> TuneResult:
-    """Search the weights of the scenario's controller; see the module's docstring for the cost."""
+    """Search the weights of the scenario's controller; see the module's docstring for the cost.
+
+    executor: where the runs go (gyromj.executor; the seeds of one candidate run in parallel); None runs
+    them here, one after another."""
     scene = build(scenario)
     x_max, u_max = state_limits(scene)
     q0, r0 = initial_weights(x_max, u_max)
     history: list[float] = []
 
+    def trials(q: np.ndarray, r: np.ndarray, on: tuple[int, ...]) -> list[Trial]:
+        if executor is None:
+            return [evaluate(scenario, q, r, seed) for seed in on]
+        futures = [executor.submit(evaluate, scenario, q, r, seed) for seed in on]
+        return [f.result() for f in futures]
+
     def cost(p: np.ndarray) -> float:
         q, r = scaled_weights(q0, r0, p)
-        total = sum(evaluate(scenario, q, r, seed).cost for seed in seeds)
+        total = sum(t.cost for t in trials(q, r, seeds))
         history.append(total)
         progress(f"  evaluation {len(history):3d}: cost {total:.6g}  exponents {np.round(p, 3).tolist()}")
         return total
@@ -122,15 +132,17 @@ def tune(
     best = found.x if found.fun < initial_cost else start
     q, r = scaled_weights(q0, r0, best)
     holdout = holdout_seed if holdout_seed is not None else max(seeds) + 1
+    initial, holdout_initial = trials(q0, r0, (seeds[0], holdout))
+    final, holdout_final = trials(q, r, (seeds[0], holdout))
     return TuneResult(
         q=q,
         r=r,
         exponents=best,
-        initial=evaluate(scenario, q0, r0, seeds[0]),
-        final=evaluate(scenario, q, r, seeds[0]),
+        initial=initial,
+        final=final,
         holdout_seed=holdout,
-        holdout_initial=evaluate(scenario, q0, r0, holdout),
-        holdout_final=evaluate(scenario, q, r, holdout),
+        holdout_initial=holdout_initial,
+        holdout_final=holdout_final,
         evaluations=len(history),
         history=history,
     )

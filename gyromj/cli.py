@@ -324,8 +324,16 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
     out = _check_writable(args.out or f"{s.name}.weights.toml", "--out")
     s = s.model_copy(update={"sim": s.sim.model_copy(update={"progress": False})})
-    print(f"tuning {s.name} on seeds {list(seeds)}, at most {args.evaluations} evaluations of {s.duration:g} s")
-    result = tune(s, seeds=seeds, max_evaluations=args.evaluations)
+    from gyromj.executor import make_executor
+
+    executor = make_executor(args.workers if args.workers is not None else min(len(seeds) + 1, os.cpu_count() or 1),
+                             args.cluster)  # fmt: skip
+    print(f"tuning {s.name} on seeds {list(seeds)}, at most {args.evaluations} evaluations of {s.duration:g} s, "
+          f"on {executor.describe()}")  # fmt: skip
+    try:
+        result = tune(s, seeds=seeds, max_evaluations=args.evaluations, executor=executor)
+    finally:
+        executor.close()
     print(
         f"initial weights: cost {result.initial.cost:.6g} (ITAE {result.initial.itae:.6g} rad s^2), "
         f"settling {result.initial.settling_time_s:.3f} s"
@@ -343,6 +351,32 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print("r = " + np.array2string(np.diag(result.r), precision=4, max_line_width=200))
     write_weights(result, out, s)
     print(f"written to {out} (use it with --set control.weights={out})")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from gyromj.executor import make_executor
+    from gyromj.sweep import RESULTS, parse_grid, plan, sweep
+
+    grid = parse_grid(args.grid or [])
+    if not grid:
+        raise ValueError("gyromj sweep needs at least one --grid key=v1,v2,...")
+    overrides = _scenario_overrides(args)
+    runs = plan(args.scenario, grid, args.seeds, overrides)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    if not out.parent.exists():
+        raise ValueError(f"--out {out}: the folder {str(out.parent)!r} does not exist")
+    executor = make_executor(args.workers, args.cluster)
+    print(f"sweep of {runs[0].scenario.name}: {len(runs)} runs on {executor.describe()}, results in {out / RESULTS}")
+    try:
+        counts = sweep(runs, list(grid), out, executor, logs=args.logs)
+    except KeyboardInterrupt:
+        print("gyromj sweep: interrupted; the finished runs are recorded, the same command resumes", file=sys.stderr)
+        return 130
+    executor.close()
+    print(f"  {counts['ran']} ran ({counts['failed']} failed), {counts['skipped']} already done: {out / RESULTS}")
     return 0
 
 
@@ -444,7 +478,22 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", default="0", metavar="N,N", help="training seeds (default 0)")
     p.add_argument("--evaluations", type=int, default=60, metavar="N", help="most evaluations (default 60)")
     p.add_argument("--out", metavar="FILE", help="weights file to write (default SCENARIO.weights.toml)")
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: seeds + 1, at most the cores)"
+    )
+    p.add_argument("--cluster", metavar="ADDRESS", help="evaluate on an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=cmd_tune, seed=None)
+
+    p = sub.add_parser("sweep", help="run a scenario over a parameter grid and seeds, in parallel; a results table")
+    scenario_args(p)
+    p.add_argument("--grid", action="append", metavar="KEY=V1,V2,...", help="values of one key (repeatable)")
+    p.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per grid point: seed .. seed+N-1")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the results table and run records")
+    p.add_argument("--logs", action="store_true", help="also write each run's MCAP log under DIR/logs/")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
+    p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
+    p.set_defaults(func=cmd_sweep, seed=None)
 
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
     p.add_argument("log", metavar="FILE.mcap")

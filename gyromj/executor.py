@@ -1,0 +1,78 @@
+"""Where independent runs execute: local worker processes, or an existing Dask cluster.
+
+``make_executor(workers, cluster)`` returns an object with ``submit(fn, *args) -> future`` (the future
+has ``result()``) and ``close()``. Locally it is a process pool (spawned: each worker imports MuJoCo
+afresh; no server to start). With ``cluster = "tcp://host:8786"`` it is a ``distributed.Client`` on that
+scheduler: the same functions run on the cluster's workers, which need gyromj installed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the submitting process decides when to stop
+
+
+class LocalExecutor:
+    """Spawned worker processes on this machine."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint
+        )
+
+    def submit(self, fn: Callable, *args: Any):
+        return self.pool.submit(fn, *args)
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            for process in list(getattr(self.pool, "_processes", {}).values()):
+                process.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=cancel)
+
+    def describe(self) -> str:
+        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+
+
+class ClusterExecutor:
+    """An existing Dask distributed cluster, by its scheduler's address."""
+
+    def __init__(self, address: str):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError(
+                "--cluster needs Dask distributed: pip install 'gyromj[cluster]' (here and on the cluster)"
+            ) from None
+        try:
+            self.client = Client(address, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"--cluster {address}: cannot reach the scheduler ({exc})") from None
+        self.address = address
+
+    def submit(self, fn: Callable, *args: Any):
+        return self.client.submit(fn, *args, pure=False)
+
+    def close(self, cancel: bool = False) -> None:
+        self.client.close()
+
+    def describe(self) -> str:
+        workers = len(self.client.scheduler_info().get("workers", {}))
+        return f"the Dask cluster at {self.address} ({workers} workers)"
+
+
+def make_executor(workers: int | None = None, cluster: str | None = None) -> LocalExecutor | ClusterExecutor:
+    if cluster:
+        return ClusterExecutor(cluster)
+    count = workers if workers is not None else (os.cpu_count() or 1)
+    if count < 1:
+        raise ValueError(f"--workers must be >= 1, got {count}")
+    return LocalExecutor(count)

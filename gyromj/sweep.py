@@ -1,0 +1,225 @@
+"""``gyromj sweep``: one scenario over the product of a parameter grid and seeds.
+
+Every combination of the ``--grid key=v1,v2,...`` values and ``--seeds N`` seeds (seed, seed+1, ...)
+is one run, identified by a hash of its overrides and seed. Each finished run leaves a record
+(``DIR/runs/ID.json``: parameters, seed, status, error, wall time, the flattened summary) and the results
+table ``DIR/results.csv`` (one row per run) is rewritten from the records as runs finish. A run that
+fails is recorded with its error and the sweep goes on; re-running the same command skips the runs
+whose record says ok (failed ones are tried again). With ``--logs`` each run writes ``DIR/logs/ID.mcap``.
+
+Runs go through :mod:`gyromj.executor`: local worker processes by default, or an existing Dask cluster
+with ``--cluster ADDRESS``. A sweep's run is a single run: the scenario's own companion runs
+(``[study]`` seeds and control-off baseline) are switched off, the grid and seeds take their place.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gyromj.scenario import ConfigError, Scenario, load, validate
+
+RESULTS = "results.csv"
+FIRST_COLUMNS = ["run_id", "status", "seed", "wall_time_s", "error"]
+
+
+def split_values(text: str) -> list[str]:
+    """Split ``v1,v2,...`` on the commas outside brackets (``[1, 2],[3, 4]`` is two values)."""
+    values, depth, current = [], 0, ""
+    for char in text:
+        if char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
+        if char == "," and depth == 0:
+            values.append(current.strip())
+            current = ""
+        else:
+            current += char
+    values.append(current.strip())
+    return values
+
+
+def parse_grid(items: list[str]) -> dict[str, list[str]]:
+    """``["key=v1,v2", ...]`` -> {key: [v1, v2]}; ConfigError naming the item on bad syntax."""
+    grid: dict[str, list[str]] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or any(not part.isidentifier() for part in key.split(".")):
+            raise ConfigError(f"--grid must be key=v1,v2,... with a dotted key such as road.class=E,F, got {item!r}")
+        values = split_values(text)
+        if not text.strip() or any(not v for v in values):
+            raise ConfigError(f"--grid {key}: every value must be non-empty, got {text!r}")
+        if key in grid:
+            raise ConfigError(f"--grid {key}: given twice")
+        grid[key] = values
+    return grid
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    run_id: str
+    seed: int
+    values: tuple[tuple[str, str], ...]  # (key, value text) in grid order
+    scenario: Scenario
+
+    @property
+    def overrides(self) -> list[str]:
+        return [f"{k}={v}" for k, v in self.values]
+
+
+def plan(scenario: str, grid: dict[str, list[str]], seeds: int, overrides: list[str]) -> list[SweepRun]:
+    """Every run of the sweep, each validated (an unknown key or a bad value fails here, before any run)."""
+    if seeds < 1:
+        raise ConfigError(f"--seeds must be >= 1, got {seeds}")
+    base = load(scenario, overrides)
+    runs = []
+    for combination in itertools.product(*grid.values()):
+        values = tuple(zip(grid, combination))
+        for k in range(seeds):
+            seed = base.seed + k
+            cell = [f"{key}={value}" for key, value in values]
+            try:
+                s = load(scenario, [*overrides, *cell, f"seed={seed}"])
+            except ConfigError as exc:
+                raise ConfigError(f"--grid {', '.join(cell)}: {exc}") from None
+            single = s.study.model_copy(update={"seeds": 1, "control_off_baseline": False})
+            s = s.model_copy(update={"study": single, "sim": s.sim.model_copy(update={"progress": False})})
+            key = json.dumps({"scenario": s.name, "overrides": overrides, "cell": cell, "seed": seed})
+            runs.append(SweepRun(hashlib.sha1(key.encode()).hexdigest()[:12], seed, values, s))
+    return runs
+
+
+def flatten(summary: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Scalars of a summary under dotted keys (lists, like the isolation curve, are left out)."""
+    out: dict[str, Any] = {}
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        elif not isinstance(value, list):
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def execute(raw: dict[str, Any], log_path: str | None) -> dict[str, Any]:
+    """Run one sweep cell (in a worker) and return its status, wall time and flattened summary."""
+    start = time.perf_counter()
+    try:
+        from gyromj.mcaplog import McapLog
+        from gyromj.model import build
+        from gyromj.simulate import run
+
+        s = validate(raw)
+        scene = build(s)
+        log = McapLog(scene, Path(log_path), scenario_source=json.dumps(raw), force=True) if log_path else None
+        try:
+            summary = run(s, scene=scene, observers=[log] if log else []).summary
+        finally:
+            if log is not None:
+                log.close()
+        return {"status": "ok", "error": "", "wall_time_s": time.perf_counter() - start, "summary": flatten(summary)}
+    except Exception as exc:  # recorded, and the sweep goes on
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": time.perf_counter() - start}
+
+
+class Progress:
+    """A progress bar on stderr (one line per finished run when stderr is not a terminal)."""
+
+    def __init__(self, total: int, skipped: int, enabled: bool = True):
+        self.total, self.skipped, self.done, self.failed = total, skipped, 0, 0
+        self.enabled, self.start = enabled, time.perf_counter()
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, status: str | None = None) -> None:
+        if status is not None:
+            self.done += 1
+            self.failed += status != "ok"
+        if not self.enabled:
+            return
+        finished = self.done + self.skipped
+        width = 30
+        filled = int(width * finished / max(self.total, 1))
+        elapsed = time.perf_counter() - self.start
+        left = elapsed / self.done * (self.total - finished) if self.done else float("nan")
+        line = (
+            f"[{'#' * filled}{'.' * (width - filled)}] {finished}/{self.total} runs "
+            f"({self.failed} failed, {self.skipped} already done), {elapsed:.0f} s"
+            + (f", about {left:.0f} s left" if self.done and finished < self.total else "")
+        )
+        if self.tty:
+            print("\r" + line, end="\n" if finished == self.total else "", file=sys.stderr, flush=True)
+        elif status is not None or finished == self.total:
+            print(line, file=sys.stderr, flush=True)
+
+
+def read_records(out: Path) -> dict[str, dict[str, Any]]:
+    records = {}
+    for path in sorted((out / "runs").glob("*.json")):
+        record = json.loads(path.read_text())
+        records[record["run_id"]] = record
+    return records
+
+
+def write_table(out: Path, grid_keys: list[str]) -> Path:
+    """Rewrite DIR/results.csv from the records (one row per run)."""
+    records = read_records(out)
+    summary_keys = sorted({k for r in records.values() for k in r.get("summary", {})})
+    columns = FIRST_COLUMNS + grid_keys + [k for k in summary_keys if k not in grid_keys]
+    table = out / RESULTS
+    partial = table.with_suffix(".csv.partial")
+    with partial.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        for r in records.values():
+            row = {**r.get("summary", {}), **dict(r["values"])}
+            row.update({k: r[k] for k in FIRST_COLUMNS})
+            writer.writerow({k: row.get(k, "") for k in columns})
+    os.replace(partial, table)
+    return table
+
+
+def sweep(runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs: bool, show: bool = True) -> dict:
+    """Run what is not done yet; returns counts {"ran", "skipped", "failed"}."""
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    if logs:
+        (out / "logs").mkdir(exist_ok=True)
+    done = {rid for rid, r in read_records(out).items() if r["status"] == "ok"}
+    todo = [r for r in runs if r.run_id not in done]
+    progress = Progress(len(runs), len(runs) - len(todo), show)
+    progress()
+    pending = {}
+    try:
+        for r in todo:
+            log = str(out / "logs" / f"{r.run_id}.mcap") if logs else None
+            pending[executor.submit(execute, r.scenario.model_dump(by_alias=True), log)] = r
+        while pending:
+            finished = [f for f in pending if f.done()]
+            if not finished:
+                time.sleep(0.1)
+                continue
+            for future in finished:
+                r = pending.pop(future)
+                try:
+                    result = future.result()
+                except Exception as exc:  # the worker itself died
+                    result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": 0.0}
+                record = {"run_id": r.run_id, "seed": r.seed, "values": list(r.values), **result}
+                path = out / "runs" / f"{r.run_id}.json"
+                path.with_suffix(".partial").write_text(json.dumps(record, indent=1, default=str))
+                os.replace(path.with_suffix(".partial"), path)
+                write_table(out, grid_keys)
+                progress(result["status"])
+    except BaseException:
+        executor.close(cancel=True)
+        raise
+    write_table(out, grid_keys)
+    return {"ran": len(todo), "skipped": len(runs) - len(todo), "failed": progress.failed}

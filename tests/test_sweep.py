@@ -1,0 +1,108 @@
+"""gyromj sweep: the grid, failures recorded, resumption, bad input, and the Dask cluster path."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gyromj.cli import EXIT_BAD_INPUT, main
+from gyromj.scenario import ConfigError, scenario_dir
+from gyromj.sweep import parse_grid, split_values
+
+RECORDING = str(scenario_dir() / "launcher-vibration.pedestal.npz")
+
+
+def table(out: Path) -> list[dict[str, str]]:
+    with (out / "results.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_grid_syntax():
+    assert split_values("1,2, 3") == ["1", "2", "3"]
+    assert split_values("[1, 2],[3, 4]") == ["[1, 2]", "[3, 4]"]
+    assert parse_grid(["road.class=E,F", "vehicle.speed=5,10"]) == {
+        "road.class": ["E", "F"],
+        "vehicle.speed": ["5", "10"],
+    }
+    for bad, message in (("speed", "--grid must be key=v1,v2"), ("a..b=1", "--grid must be"), ("x=1,,2", "non-empty")):
+        with pytest.raises(ConfigError, match=message):
+            parse_grid([bad])
+    with pytest.raises(ConfigError, match="given twice"):
+        parse_grid(["seed=1", "seed=2"])
+
+
+def test_bad_grid_gets_a_clear_error_naming_it(tmp_path, capsys):
+    assert main(["sweep", "rest", "--grid", "vehicle.sped=1,2", "--out", str(tmp_path / "a")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "vehicle.sped" in err and "unknown key" in err
+    assert main(["sweep", "rest", "--grid", "vehicle.speed=1,-2", "--out", str(tmp_path / "b")]) == EXIT_BAD_INPUT
+    assert "vehicle.speed=-2" in capsys.readouterr().err
+    assert main(["sweep", "rest", "--grid", "vehicle.speed", "--out", str(tmp_path / "c")]) == EXIT_BAD_INPUT
+    assert main(["sweep", "rest", "--out", str(tmp_path / "d")]) == EXIT_BAD_INPUT
+    assert not (tmp_path / "a").exists()
+
+
+def test_a_failing_run_is_recorded_and_the_others_complete(tmp_path):
+    # one cell names a recording that does not exist: that run fails in its worker, the others finish
+    out = tmp_path / "sweep"
+    grid = f"excitation.recording=/no/such/recording.npz,{RECORDING}"
+    args = ["sweep", "pedestal-excitation", "--grid", grid, "--seeds", "2", "--duration", "0.2", "--out", str(out)]
+    assert main([*args, "--workers", "2"]) == 0
+    rows = table(out)
+    assert len(rows) == 4
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 2 and all("does not exist" in r["error"] for r in failed)
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert sorted(r["seed"] for r in ok) == ["0", "1"]
+    assert all(float(r["sim_time_s"]) == pytest.approx(0.2) and float(r["wall_time_s"]) > 0 for r in ok)
+    assert ok[0]["platform_rms_error_rad"] != ok[1]["platform_rms_error_rad"]  # the seeds differ (sensor noise)
+
+
+def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
+    out = tmp_path / "sweep"
+    args = [sys.executable, "-m", "gyromj.cli", "sweep", "rest", "--grid", "vehicle.speed=0,1,2,3,4,5"]
+    args += ["--duration", "0.5", "--workers", "1", "--out", str(out)]
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((out / "runs").glob("*.json")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    os.killpg(process.pid, signal.SIGINT)
+    assert process.wait(timeout=60) == 130
+    finished = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
+    assert 1 <= len(finished) < 6
+    assert main(["sweep", "rest", "--grid", "vehicle.speed=0,1,2,3,4,5", "--duration", "0.5", "--out", str(out)]) == 0
+    after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
+    assert len(after) == 6
+    assert all(after[name] == mtime for name, mtime in finished.items())  # not redone
+    assert len(table(out)) == 6
+
+
+def test_same_results_locally_and_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    args = ["rest", "--grid", "road.profile=flat,bump", "--set", "vehicle.speed=10.0", "--seeds", "2"]
+    args += ["--duration", "0.4"]
+    assert main(["sweep", *args, "--workers", "2", "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert main(["sweep", *args, "--cluster", cluster.scheduler_address, "--out", str(tmp_path / "cluster")]) == 0
+    local = {r["run_id"]: r for r in table(tmp_path / "local")}
+    remote = {r["run_id"]: r for r in table(tmp_path / "cluster")}
+    assert set(local) == set(remote) and len(local) == 4
+    skip = {"wall_time_s", "realtime_factor", "wall_time"}
+    for run_id, row in local.items():
+        assert {k: v for k, v in row.items() if k not in skip and "wall" not in k} == {
+            k: v for k, v in remote[run_id].items() if k not in skip and "wall" not in k
+        }
+
+
+def test_cluster_address_that_does_not_answer(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    args = ["sweep", "rest", "--grid", "vehicle.speed=0,1", "--out", str(tmp_path / "x")]
+    assert main([*args, "--cluster", "tcp://127.0.0.1:9"]) == EXIT_BAD_INPUT
+    assert "cannot reach the scheduler" in capsys.readouterr().err
