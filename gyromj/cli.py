@@ -495,6 +495,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=cmd_sweep, seed=None)
 
+    p = sub.add_parser("bench", help="speed against the bare engine, logging overhead, sweep throughput, memory",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
+
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
     p.add_argument("log", metavar="FILE.mcap")
     p.set_defaults(func=cmd_info)
@@ -514,6 +518,11 @@ def main(argv: list[str] | None = None) -> int:
     from gyromj.scenario import ConfigError
     from gyromj.simulate import PhysicsError
 
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bench"]:
+        from gyromj.bench import main as bench
+
+        return bench(argv[1:])
     args = make_parser().parse_args(argv)
     try:
         return args.func(args)

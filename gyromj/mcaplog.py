@@ -248,7 +248,9 @@ def scene_update(scene: Scene, t_ns: int) -> fm.SceneUpdate:
 def _road_entity(scene: Scene, stamp: fm.Timestamp) -> fm.SceneEntity:
     """The road in its own frame: ground, both tracks' profiles and a marking every 2 m."""
     s = scene.scenario
-    length = max(200.0, s.vehicle.speed * s.duration + 50.0)
+    # the road ahead of the run, at most 2 km of it (one period of the random profile): the scene message
+    # must not grow with the run's length
+    length = min(max(200.0, s.vehicle.speed * s.duration + 50.0), 2000.0)
     profile = RoadProfile.of(s)
     x = np.arange(-20.0, length, 0.05)
     identity = _pose([0, 0, 0], [1, 0, 0, 0])

@@ -22,7 +22,7 @@ import gyromj
 from gyromj.mcaplog import McapLog
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench import loop  # noqa: E402
+from gyromj.bench import loop  # noqa: E402
 
 
 class TimedLog(McapLog):

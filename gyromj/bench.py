@@ -1,0 +1,154 @@
+"""``gyromj bench`` (also ``scripts/bench.py``): the project's run loop against the bare engine.
+
+Measured side by side in one process, the cases alternating, best of ``--repeats`` (a shared machine):
+
+* the bare engine stepping the compiled scene, ``mj_step(m, d, nstep=...)`` with no Python per step:
+  the ceiling of this approach;
+* the closed-loop run (road, salvo, programmed control + LQR, statistics, divergence checks) without
+  logging, and with MCAP logging;
+
+each as steps/s, real-time factor and ratio to the bare engine; the time to linearise and to design the
+LQR; the process's peak memory. ``--sweep-runs N`` adds the sweep throughput (runs per minute) of N
+runs on 1 and on 2 local workers. ``--long S`` compares the peak memory of a logged run of S simulated
+seconds with one of 20 s (each in its own process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+from gyromj.scenario import DEFAULT_SCENARIO, Scenario, load
+
+
+def bare(s: Scenario) -> float:
+    from gyromj.model import build
+
+    scene = build(s)
+    m, d = scene.model, scene.make_data()
+    steps = round(s.duration / s.sim.timestep)
+    start = time.perf_counter()
+    mujoco.mj_step(m, d, nstep=steps)
+    return time.perf_counter() - start
+
+
+def loop(s: Scenario, log_path: Path | None, log_class=None) -> tuple[float, object]:
+    """Wall time of one closed-loop run (logged to log_path when given) and its log."""
+    from gyromj.mcaplog import McapLog
+    from gyromj.model import build
+    from gyromj.simulate import run
+
+    scene = build(s)
+    log = (log_class or McapLog)(scene, log_path, scenario_source="", force=True) if log_path else None
+    start = time.perf_counter()
+    run(s, scene=scene, observers=[log] if log else [])
+    if log:
+        log.close()
+    return time.perf_counter() - start, log
+
+
+def sweep_throughput(scenario: str, runs: int, workers: int, duration: float) -> float:
+    """Runs per minute of a sweep of ``runs`` seeds on ``workers`` local processes (start-up included)."""
+    from gyromj.executor import make_executor
+    from gyromj.sweep import plan, sweep
+
+    batch = plan(scenario, {"vehicle.speed": ["10.0"]}, runs, [f"duration={duration!r}"])
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        executor = make_executor(workers)
+        sweep(batch, ["vehicle.speed"], Path(tmp), executor, logs=False, show=False)
+        executor.close()
+        return 60.0 * runs / (time.perf_counter() - start)
+
+
+def peak_memory_mb(scenario: str, duration: float) -> float:
+    """Peak RSS [MB] of a logged ``gyromj run`` of that many simulated seconds, in its own process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        code = (
+            "import resource, sys; from gyromj.cli import main; "
+            f"rc = main(['run', {scenario!r}, '--duration', '{duration!r}', '--out', {str(Path(tmp) / 'r.mcap')!r}, "
+            "'--set', 'sim.progress=false', '--set', 'study.seeds=1', '--set', 'study.control_off_baseline=false']); "
+            "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(rc)"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        return float(out.split("PEAK")[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="gyromj bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
+    parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per timed run")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--sweep-runs", type=int, default=0, metavar="N", help="also time a sweep of N runs")
+    parser.add_argument("--long", type=float, default=0.0, metavar="S", help="also compare peak memory: S s vs 20 s")
+    parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+    args = parser.parse_args(argv)
+    from gyromj.controllers.feedback import load_weights
+    from gyromj.controllers.linearize import controlled_subsystem
+    from gyromj.controllers.lqr import design
+    from gyromj.model import build
+
+    s = load(args.scenario, [f"duration={args.duration!r}", "sim.progress=false"])
+    steps = round(s.duration / s.sim.timestep)
+    cases = {"bare engine": [], "closed loop, no logging": [], "closed loop, logged": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.mcap"
+        loop(s, out)  # warm-up (imports, first compile)
+        for _ in range(args.repeats):
+            cases["bare engine"].append(bare(s))
+            cases["closed loop, no logging"].append(loop(s, None)[0])
+            cases["closed loop, logged"].append(loop(s, out)[0])
+    scene = build(s)
+    start = time.perf_counter()
+    lin = controlled_subsystem(scene)
+    t_lin = time.perf_counter() - start
+    q, r, _ = load_weights(scene)
+    start = time.perf_counter()
+    design(lin.A, lin.B, q, r, s.sim.ctrl_dt, s.control.design)
+    t_lqr = time.perf_counter() - start
+    best = {case: min(times) for case, times in cases.items()}
+    figures: dict = {"scenario": s.name, "duration_s": s.duration, "steps": steps, "repeats": args.repeats}
+    print(
+        f"scenario {s.name}: {s.duration:g} s simulated = {steps} steps of {s.sim.timestep:g} s, best of {args.repeats}"
+    )
+    print(f"{'case':<26} {'wall s':>8} {'steps/s':>10} {'x real time':>12} {'ratio to bare':>14}")
+    for case, wall in best.items():
+        ratio = best["bare engine"] / wall
+        figures[case] = {
+            "wall_s": wall,
+            "steps_per_s": steps / wall,
+            "realtime_factor": s.duration / wall,
+            "ratio_to_bare": ratio,
+        }
+        print(f"{case:<26} {wall:8.3f} {steps / wall:10.0f} {s.duration / wall:12.2f} {ratio:14.3f}")
+    overhead = best["closed loop, logged"] / best["closed loop, no logging"] - 1
+    figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr)
+    print(f"logging overhead (best to best): {100 * overhead:+.1f} %")
+    print(f"linearise (controlled subsystem): {1e3 * t_lin:.1f} ms; LQR design: {1e3 * t_lqr:.1f} ms")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    figures["peak_memory_mb"] = peak
+    print(f"peak memory of this process: {peak:.0f} MB")
+    if args.sweep_runs:
+        one = sweep_throughput(args.scenario, args.sweep_runs, 1, args.duration)
+        two = sweep_throughput(args.scenario, args.sweep_runs, 2, args.duration)
+        figures.update(sweep_runs_per_min_1_worker=one, sweep_runs_per_min_2_workers=two, sweep_speedup=two / one)
+        print(f"sweep of {args.sweep_runs} runs of {args.duration:g} s: {one:.2f} runs/min on 1 worker, "
+              f"{two:.2f} on 2 ({two / one:.2f}x)")  # fmt: skip
+    if args.long:
+        short, long = peak_memory_mb(args.scenario, 20.0), peak_memory_mb(args.scenario, args.long)
+        figures.update(peak_memory_20s_mb=short, peak_memory_long_mb=long, long_s=args.long)
+        change = 100 * (long / short - 1)
+        print(f"peak memory of a logged run: 20 s {short:.0f} MB, {args.long:g} s {long:.0f} MB ({change:+.1f} %)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
