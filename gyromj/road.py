@@ -87,14 +87,16 @@ class RoadProfile:
             bump = 0.5 * road.bump_height * (1.0 - np.cos(2.0 * np.pi * u / road.bump_length))
             return np.where(inside, bump, 0.0)
         # Both remaining profiles start at the front axle's position at t = 0 and rise over fade_in.
-        u = s - self.front_axle_x
-        fade = np.clip(u / road.fade_in, 0.0, 1.0) if road.fade_in > 0 else (u >= 0).astype(float)
-        fade = 0.5 - 0.5 * np.cos(np.pi * fade)
+        u = np.maximum(s - self.front_axle_x, 0.0)
         if road.profile == "washboard":
-            return (
-                fade * road.washboard_amplitude * np.sin(2.0 * np.pi * np.maximum(u, 0.0) / road.washboard_wavelength)
-            )
-        return fade * self.sample(np.maximum(u, 0.0), side)
+            z = road.washboard_amplitude * np.sin(2.0 * np.pi * u / road.washboard_wavelength)
+        else:
+            z = self.sample(u, side)
+        if road.fade_in > 0 and u.min() < road.fade_in:  # (past the fade, skip its cost)
+            z = z * (0.5 - 0.5 * np.cos(np.pi * np.clip(u / road.fade_in, 0.0, 1.0)))
+        elif road.fade_in == 0:
+            z = np.where(s >= self.front_axle_x, z, 0.0)
+        return z
 
     def sample(self, distance: np.ndarray, side: np.ndarray) -> np.ndarray:
         """The ISO profile at ``distance`` [m] from its origin (periodic), linear between grid points."""

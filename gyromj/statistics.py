@@ -33,17 +33,54 @@ def _sensor(m: mujoco.MjModel, name: str) -> slice:
     return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
 
 
-class LauncherVibration:
+BLOCK = 250  # control periods gathered before a block is processed (vectorised): memory stays bounded
+
+
+class Blocked:
+    """An observer that copies a few values per control period into a row and processes full blocks.
+
+    Subclasses define ``gather(d, row)`` (cheap: a few slices) and ``process(rows)`` (vectorised);
+    ``flush()`` processes what is left (called before the summary)."""
+
+    width = 0
+
+    def __init__(self):
+        self.rows = np.empty((BLOCK, self.width))
+        self.filled = 0
+
+    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+        self.gather(d, self.rows[self.filled])
+        self.filled += 1
+        if self.filled == BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.filled:
+            self.process(self.rows[: self.filled])
+            self.filled = 0
+
+    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def process(self, rows: np.ndarray) -> None:
+        raise NotImplementedError
+
+
+class LauncherVibration(Blocked):
     """Standard deviations of the launcher's filtered inertial angular accelerations (observer)."""
 
     KEYS = ("pedestal_pitch", "pedestal_tilt", "turret_pitch", "turret_tilt")
+    width = 5  # time, then the rates in KEYS order
 
     def __init__(self, scene: Scene):
+        super().__init__()
         s = scene.scenario
         m = scene.model
         fs = 1.0 / s.sim.ctrl_dt
         self.dt = s.sim.ctrl_dt
-        self.gyros = [_sensor(m, "pedestal_imu_gyro"), _sensor(m, "turret_imu_gyro")]
+        ped, tur = _sensor(m, "pedestal_imu_gyro"), _sensor(m, "turret_imu_gyro")
+        # pitch (about y) and tilt (about x) of each body, from the rate gyros (body axes)
+        self.index = np.array([ped.start + 1, ped.start, tur.start + 1, tur.start])
         self.sos = signal.butter(4, s.study.accel_lowpass, fs=fs, output="sos")
         self.zi = np.zeros((self.sos.shape[0], 2, 4))
         times = s.launch_times
@@ -62,24 +99,30 @@ class LauncherVibration:
         """The low-pass must lie below half the sampling (control) rate; otherwise the run reports none."""
         return s.study.accel_lowpass < 0.5 / s.sim.ctrl_dt
 
-    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
-        sd = d.sensordata
-        ped, tur = sd[self.gyros[0]], sd[self.gyros[1]]
-        rate = np.array([ped[1], ped[0], tur[1], tur[0]])  # pitch (y), tilt (x) of each body
-        if self.previous is None:
-            self.previous = rate
-            return
-        acc = (rate - self.previous) / self.dt
-        self.previous = rate
-        filtered, self.zi = signal.sosfilt(self.sos, acc[None, :], axis=0, zi=self.zi)
-        t = d.time
-        if self.window[0] - 1e-9 <= t <= self.window[1] + 1e-9:
-            self.sum += filtered[0]
-            self.sum_sq += filtered[0] ** 2
-            self.samples += 1
-            self.last = t
+    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
+        row[0] = d.time
+        row[1:] = d.sensordata[self.index]
+
+    def process(self, rows: np.ndarray) -> None:
+        t, rate = rows[:, 0], rows[:, 1:]
+        if self.previous is None:  # the first sample only starts the differences
+            self.previous = rate[0].copy()
+            t, rate = t[1:], rate[1:]
+            if not len(t):
+                return
+        acc = np.diff(np.vstack([self.previous, rate]), axis=0) / self.dt
+        self.previous = rate[-1].copy()
+        filtered, self.zi = signal.sosfilt(self.sos, acc, axis=0, zi=self.zi)
+        inside = (t >= self.window[0] - 1e-9) & (t <= self.window[1] + 1e-9)
+        if inside.any():
+            kept = filtered[inside]
+            self.sum += kept.sum(axis=0)
+            self.sum_sq += (kept**2).sum(axis=0)
+            self.samples += int(inside.sum())
+            self.last = float(t[inside][-1])
 
     def summary(self) -> dict[str, Any]:
+        self.flush()
         n = max(self.samples, 1)
         std = np.sqrt(np.maximum(self.sum_sq / n - (self.sum / n) ** 2, 0.0))
         out: dict[str, Any] = {f"sigma_accel_{k}_rad_s2": float(v) for k, v in zip(self.KEYS, std)}
@@ -98,16 +141,21 @@ class StreamingWelch:
         self.power = np.zeros((segment // 2 + 1, channels))
         self.count = 0
 
-    def add(self, sample: np.ndarray) -> None:
-        self.buffer[self.filled] = sample
-        self.filled += 1
-        if self.filled == self.segment:
-            block = self.buffer - self.buffer.mean(axis=0)  # detrend 'constant', as scipy's welch
-            spectrum = np.fft.rfft(block * self.window[:, None], axis=0)
-            self.power += np.abs(spectrum) ** 2
-            self.count += 1
-            self.buffer[: self.segment - self.hop] = self.buffer[self.hop :]
-            self.filled = self.segment - self.hop
+    def add(self, samples: np.ndarray) -> None:
+        """Append samples (n, channels); every complete segment adds its periodogram."""
+        samples = np.atleast_2d(samples)
+        while len(samples):
+            take = min(self.segment - self.filled, len(samples))
+            self.buffer[self.filled : self.filled + take] = samples[:take]
+            self.filled += take
+            samples = samples[take:]
+            if self.filled == self.segment:
+                block = self.buffer - self.buffer.mean(axis=0)  # detrend 'constant', as scipy's welch
+                spectrum = np.fft.rfft(block * self.window[:, None], axis=0)
+                self.power += np.abs(spectrum) ** 2
+                self.count += 1
+                self.buffer[: self.segment - self.hop] = self.buffer[self.hop :]
+                self.filled = self.segment - self.hop
 
     @property
     def frequencies(self) -> np.ndarray:
@@ -120,19 +168,25 @@ class StreamingWelch:
         return psd
 
 
-class Stabilisation:
+class Stabilisation(Blocked):
     """Platform attitude error, pedestal angle and the isolation ratio of a run (observer)."""
 
+    # platform quaternion, pedestal quaternion, reference (roll, pitch, yaw), the two rate gyros, the
+    # two sites' rotation matrices
+    width = 4 + 4 + 3 + 3 + 3 + 9 + 9
+
     def __init__(self, scene: Scene, start: mujoco.MjData):
+        super().__init__()
         s = scene.scenario
         m = scene.model
-        self.platform_quat = _sensor(m, "platform_attitude")
-        self.platform_gyro = _sensor(m, "platform_imu_gyro")
-        self.pedestal_quat = _sensor(m, "pedestal_attitude")
-        self.pedestal_gyro = _sensor(m, "pedestal_imu_gyro")
-        self.platform_site = m.site("platform_imu").id
-        self.pedestal_site = m.site("pedestal_imu").id
-        self.pedestal_start = quat_to_euler(start.sensordata[self.pedestal_quat][None, :])[0, :2]
+        self.scene = scene
+        sensors = [_sensor(m, n) for n in ("platform_attitude", "pedestal_attitude")]
+        gyros = [_sensor(m, n) for n in ("platform_imu_gyro", "pedestal_imu_gyro")]
+        self.sensor_index = np.concatenate([np.arange(x.start, x.stop) for x in sensors])
+        self.gyro_index = np.concatenate([np.arange(x.start, x.stop) for x in gyros])
+        self.sites = np.array([m.site("platform_imu").id, m.site("pedestal_imu").id])
+        pedestal_quat = start.sensordata[sensors[1]]
+        self.pedestal_start = quat_to_euler(pedestal_quat[None, :])[0, :2]
         fs = 1.0 / s.sim.ctrl_dt
         segment = int(round(s.study.welch_segment * fs))
         self.welch = StreamingWelch(segment, 6, fs)
@@ -141,22 +195,29 @@ class Stabilisation:
         self.error_peak = 0.0
         self.pedestal_sq_sum = 0.0
 
-    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
         sd = d.sensordata
-        both = np.stack([sd[self.platform_quat], sd[self.pedestal_quat]])
-        platform, pedestal = quat_to_euler(both)
-        error = platform - scene.control.reference[:3]
-        error[2] = (error[2] + np.pi) % (2 * np.pi) - np.pi
-        e2 = float(error @ error)
-        self.error_sq_sum += e2
-        self.error_peak = max(self.error_peak, e2**0.5)
-        tilt = pedestal[:2] - self.pedestal_start
-        self.pedestal_sq_sum += float(tilt @ tilt)
-        self.periods += 1
+        row[:8] = sd[self.sensor_index]
+        row[8:11] = self.scene.control.reference[:3]
+        row[11:17] = sd[self.gyro_index]
+        row[17:] = d.site_xmat[self.sites].reshape(18)
+
+    def process(self, rows: np.ndarray) -> None:
+        n = len(rows)
+        platform = quat_to_euler(rows[:, 0:4])
+        pedestal = quat_to_euler(rows[:, 4:8])
+        error = platform - rows[:, 8:11]
+        error[:, 2] = (error[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        e2 = (error**2).sum(axis=1)
+        self.error_sq_sum += float(e2.sum())
+        self.error_peak = max(self.error_peak, float(np.sqrt(e2.max())))
+        tilt = pedestal[:, :2] - self.pedestal_start
+        self.pedestal_sq_sum += float((tilt**2).sum())
+        self.periods += n
         # inertial rates: the rate gyros (site axes) turned into world axes
-        w_platform = d.site_xmat[self.platform_site].reshape(3, 3) @ sd[self.platform_gyro]
-        w_pedestal = d.site_xmat[self.pedestal_site].reshape(3, 3) @ sd[self.pedestal_gyro]
-        self.welch.add(np.concatenate([w_platform, w_pedestal]))
+        w_platform = np.einsum("nij,nj->ni", rows[:, 17:26].reshape(n, 3, 3), rows[:, 11:14])
+        w_pedestal = np.einsum("nij,nj->ni", rows[:, 26:35].reshape(n, 3, 3), rows[:, 14:17])
+        self.welch.add(np.hstack([w_platform, w_pedestal]))
 
     def isolation_curve(self) -> tuple[np.ndarray, np.ndarray]:
         """Frequencies [Hz] and isolation ratio [dB] up to 50 Hz (empty before 8 Welch averages)."""
@@ -169,6 +230,7 @@ class Stabilisation:
         return f[keep], 10.0 * np.log10(np.maximum(platform, 1e-300) / np.maximum(pedestal, 1e-300))
 
     def summary(self) -> dict[str, Any]:
+        self.flush()
         n = max(self.periods, 1)
         f, db = self.isolation_curve()
         points = None
