@@ -45,7 +45,7 @@ class LocalExecutor:
 class ClusterExecutor:
     """An existing Dask distributed cluster, by its scheduler's address."""
 
-    def __init__(self, address: str):
+    def __init__(self, address: str, timeout_s: float = 10.0):
         try:
             from distributed import Client
         except ImportError:
@@ -53,7 +53,7 @@ class ClusterExecutor:
                 "--cluster needs Dask distributed: pip install 'gyromj[cluster]' (here and on the cluster)"
             ) from None
         try:
-            self.client = Client(address, timeout="10s")
+            self.client = Client(address, timeout=f"{timeout_s}s")
         except (OSError, TimeoutError) as exc:
             raise ValueError(f"--cluster {address}: cannot reach the scheduler ({exc})") from None
         self.address = address

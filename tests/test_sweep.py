@@ -101,8 +101,9 @@ def test_same_results_locally_and_on_a_dask_cluster(tmp_path):
         }
 
 
-def test_cluster_address_that_does_not_answer(tmp_path, capsys):
+def test_cluster_address_that_does_not_answer():
     pytest.importorskip("distributed")
-    args = ["sweep", "rest", "--grid", "vehicle.speed=0,1", "--out", str(tmp_path / "x")]
-    assert main([*args, "--cluster", "tcp://127.0.0.1:9"]) == EXIT_BAD_INPUT
-    assert "cannot reach the scheduler" in capsys.readouterr().err
+    from gyromj.executor import ClusterExecutor
+
+    with pytest.raises(ValueError, match="--cluster tcp://127.0.0.1:9: cannot reach the scheduler"):
+        ClusterExecutor("tcp://127.0.0.1:9", timeout_s=1.0)
