@@ -91,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--sweep-runs", type=int, default=0, metavar="N", help="also time a sweep of N runs")
     parser.add_argument("--long", type=float, default=0.0, metavar="S", help="also compare peak memory: S s vs 20 s")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     args = parser.parse_args(argv)
     from gyromj.controllers.feedback import load_weights
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     from gyromj.controllers.lqr import design
     from gyromj.model import build
 
-    s = load(args.scenario, [f"duration={args.duration!r}", "sim.progress=false"])
+    s = load(args.scenario, [*args.set, f"duration={args.duration!r}", "sim.progress=false"])
     steps = round(s.duration / s.sim.timestep)
     cases = {"bare engine": [], "closed loop, no logging": [], "closed loop, logged": []}
     with tempfile.TemporaryDirectory() as tmp:

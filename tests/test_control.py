@@ -163,3 +163,20 @@ def test_the_bundled_optimized_weights_beat_the_initial_ones_on_an_unseen_seed()
     q0, r0 = initial_weights(*state_limits(scene))
     unseen = 7
     assert evaluate(s, q, r, unseen).cost < evaluate(s, q0, r0, unseen).cost / 10
+
+
+def test_the_bundled_recording_comes_from_the_current_launcher_vibration():
+    # a stale recording cannot stand: the parameters it was recorded with are those of today's scenario
+    import json
+
+    import numpy as np
+
+    from gyromj.scenario import load, scenario_dir
+
+    with np.load(scenario_dir() / "launcher-vibration.pedestal.npz") as data:
+        meta = json.loads(str(data["meta"]))
+    current = load("launcher-vibration").flat()
+    assert meta["scenario"] == "launcher-vibration" and meta["seed"] == 0
+    physical = ("vehicle.", "road.", "pedestal.", "turret.", "missiles.", "platform.", "gyro1.", "gyro2.", "sim.")
+    recorded = {k: v for k, v in meta["parameters"].items() if k.startswith(physical) and k != "sim.progress"}
+    assert recorded == {k: current[k] for k in recorded}
