@@ -9,7 +9,8 @@ Measured side by side in one process, the cases alternating, best of ``--repeats
 
 each as steps/s, real-time factor and ratio to the bare engine; the time to linearise and to design the
 LQR; the process's peak memory. ``--sweep-runs N`` adds the sweep throughput (runs per minute) of N
-runs on 1 and on 2 local workers. ``--long S`` compares the peak memory of a logged run of S simulated
+runs on 1 and on 2 local workers, beside the machine's own ceiling: the bare engine's throughput on 2
+processes over 1. ``--long S`` compares the peak memory of a logged run of S simulated
 seconds with one of 20 s (each in its own process).
 """
 
@@ -67,6 +68,29 @@ def sweep_throughput(scenario: str, runs: int, workers: int, duration: float) ->
         sweep(batch, ["vehicle.speed"], Path(tmp), executor, logs=False, show=False)
         executor.close()
         return 60.0 * runs / (time.perf_counter() - start)
+
+
+def _bare_in_worker(scenario: str, duration: float) -> float:
+    return bare(load(scenario, [f"duration={duration!r}"]))
+
+
+def parallel_ceiling(scenario: str, duration: float) -> float:
+    """The machine's own scaling: the bare engine's throughput on 2 processes over 1 (same work)."""
+    from gyromj.executor import make_executor
+
+    one = make_executor(1)
+    one.submit(_bare_in_worker, scenario, 0.1).result()  # start-up
+    alone = sum(one.submit(_bare_in_worker, scenario, duration).result() for _ in range(2))
+    one.close()
+    two = make_executor(2)
+    for f in [two.submit(_bare_in_worker, scenario, 0.1) for _ in range(2)]:
+        f.result()
+    start = time.perf_counter()
+    for f in [two.submit(_bare_in_worker, scenario, duration) for _ in range(2)]:
+        f.result()
+    together = time.perf_counter() - start
+    two.close()
+    return alone / together
 
 
 def peak_memory_mb(scenario: str, duration: float) -> float:
@@ -142,9 +166,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.sweep_runs:
         one = sweep_throughput(args.scenario, args.sweep_runs, 1, args.duration)
         two = sweep_throughput(args.scenario, args.sweep_runs, 2, args.duration)
-        figures.update(sweep_runs_per_min_1_worker=one, sweep_runs_per_min_2_workers=two, sweep_speedup=two / one)
+        ceiling = parallel_ceiling(args.scenario, args.duration)
+        figures.update(sweep_runs_per_min_1_worker=one, sweep_runs_per_min_2_workers=two, sweep_speedup=two / one,
+                       bare_engine_2_process_speedup=ceiling)  # fmt: skip
         print(f"sweep of {args.sweep_runs} runs of {args.duration:g} s: {one:.2f} runs/min on 1 worker, "
-              f"{two:.2f} on 2 ({two / one:.2f}x)")  # fmt: skip
+              f"{two:.2f} on 2 ({two / one:.2f}x); this machine's ceiling, the bare engine on 2 processes "
+              f"over 1: {ceiling:.2f}x")  # fmt: skip
     if args.long:
         short, long = peak_memory_mb(args.scenario, 20.0), peak_memory_mb(args.scenario, args.long)
         figures.update(peak_memory_20s_mb=short, peak_memory_long_mb=long, long_s=args.long)
