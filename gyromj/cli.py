@@ -370,11 +370,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out}: the folder {str(out.parent)!r} does not exist")
     executor = make_executor(args.workers, args.cluster)
     print(f"sweep of {runs[0].scenario.name}: {len(runs)} runs on {executor.describe()}, results in {out / RESULTS}")
-    try:
-        counts = sweep(runs, list(grid), out, executor, logs=args.logs)
-    except KeyboardInterrupt:
-        print("gyromj sweep: interrupted; the finished runs are recorded, the same command resumes", file=sys.stderr)
-        return 130
+    with _StopSignal() as stop:
+        counts = sweep(runs, list(grid), out, executor, logs=args.logs, stop=stop)
+    if counts["interrupted"]:
+        name = signal.Signals(stop.received).name
+        print(f"gyromj sweep: interrupted by {name}; the {counts['ran']} finished runs are recorded, "
+              "the same command resumes", file=sys.stderr)  # fmt: skip
+        return 128 + stop.received
     executor.close()
     print(f"  {counts['ran']} ran ({counts['failed']} failed), {counts['skipped']} already done: {out / RESULTS}")
     return 0

@@ -187,8 +187,12 @@ def write_table(out: Path, grid_keys: list[str]) -> Path:
     return table
 
 
-def sweep(runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs: bool, show: bool = True) -> dict:
-    """Run what is not done yet; returns counts {"ran", "skipped", "failed"}."""
+def sweep(
+    runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs: bool, show: bool = True, stop=None
+) -> dict:
+    """Run what is not done yet; returns counts {"ran", "skipped", "failed", "interrupted"}.
+
+    stop(): polled while runs are pending; True cancels the rest (their records are not written)."""
     (out / "runs").mkdir(parents=True, exist_ok=True)
     if logs:
         (out / "logs").mkdir(exist_ok=True)
@@ -202,6 +206,11 @@ def sweep(runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs:
             log = str(out / "logs" / f"{r.run_id}.mcap") if logs else None
             pending[executor.submit(execute, r.scenario.model_dump(by_alias=True), log)] = r
         while pending:
+            if stop is not None and stop():
+                executor.close(cancel=True)
+                write_table(out, grid_keys)
+                ran = len(todo) - len(pending)
+                return {"ran": ran, "skipped": len(runs) - len(todo), "failed": progress.failed, "interrupted": True}
             finished = [f for f in pending if f.done()]
             if not finished:
                 time.sleep(0.1)
@@ -222,4 +231,4 @@ def sweep(runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs:
         executor.close(cancel=True)
         raise
     write_table(out, grid_keys)
-    return {"ran": len(todo), "skipped": len(runs) - len(todo), "failed": progress.failed}
+    return {"ran": len(todo), "skipped": len(runs) - len(todo), "failed": progress.failed, "interrupted": False}
