@@ -382,6 +382,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_paper_model(args: argparse.Namespace) -> int:
+    from gyromj.compare_matrices import compare, paper_configuration
+
+    out = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
+    summary: dict = {}
+    for key, real in (
+        ("paper_model_ab_max_entry_rel_diff", False),
+        ("paper_model_ab_max_entry_rel_diff_real_frames", True),
+    ):
+        result = compare(paper_configuration(args.scenario, args.set or [], real_frames=real))
+        what = "real gyro frames" if real else "gyro frames negligible (the paper's configuration)"
+        print(f"{what}: {result['entries_compared']} non-zero scaled entries of the paper's A and B, largest "
+              f"relative difference from the engine's {result['max_entry_rel_diff']:.3g}; the engine's other "
+              f"entries are at most {result['engine_only_max_rel_size']:.2g} of the largest")  # fmt: skip
+        for name, value in list(result["differing_entries"].items())[:12]:
+            print(f"    {name}: {value:.3g}")
+        summary[key] = result["max_entry_rel_diff"]
+        summary[key.replace("max_entry_rel_diff", "details")] = result
+    if out is not None:
+        out.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        print(f"  summary written to {out}")
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     from gyromj.logread import describe, scan
 
@@ -496,6 +520,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
     p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=cmd_sweep, seed=None)
+
+    p = sub.add_parser("paper-model", help="the paper's linear model (4.1-4.2) against the engine's, entry by entry")
+    scenario_args(p)
+    p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.set_defaults(func=cmd_paper_model)
 
     p = sub.add_parser("bench", help="speed against the bare engine, logging overhead, sweep throughput, memory",
                        add_help=False)  # fmt: skip
