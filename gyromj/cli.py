@@ -382,6 +382,42 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from gyromj import scenario as scenarios
+    from gyromj.compare import run_compare
+
+    try:
+        amplitudes = [float(a) for a in args.amplitudes.split(",")]
+    except ValueError:
+        raise ValueError(f"--amplitudes must be comma-separated numbers in rad, got {args.amplitudes!r}") from None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
+    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    # an initial displacement in rad (within the gimbals' stops), or a factor on the pedestal excitation
+    high = 5.0 if s.excitation.kind == "pedestal" else 0.5
+    if not amplitudes or any(not 0 < a <= high for a in amplitudes):
+        what = "factors of the excitation" if high == 5.0 else "initial displacements in rad"
+        raise ValueError(f"--amplitudes must be {what} in (0, {high:g}], got {args.amplitudes!r}")
+    summary = run_compare(s, amplitudes, out)
+    unit = "x" if s.excitation.kind == "pedestal" else " rad"
+    print(f"scenario {s.name}: total rms difference over the angles / their rms (linear - nonlinear)")
+    for key, values in summary["rms_error_rel"].items():
+        shown = (f"{a}{unit}: {100 * v:.3g} %" if v is not None else f"{a}{unit}: diverged" for a, v in values.items())
+        print(f"  {key:<20} " + ", ".join(shown))
+    print(
+        f"  linear model trusted (within 10 % rms, closed loop) up to {summary['linear_validity_amplitude_rad']}{unit}"
+    )
+    print(f"  paper's A, B against the engine's: {summary['paper_model_ab_max_entry_rel_diff']:.3g} (paper's "
+          f"configuration), {summary['paper_model_ab_max_entry_rel_diff_real_frames']:.3g} (real frames)")  # fmt: skip
+    print(f"  figures and logs in {out}")
+    if summary_path is not None:
+        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        print(f"  summary written to {summary_path}")
+    return 0
+
+
 def cmd_paper_model(args: argparse.Namespace) -> int:
     from gyromj.compare_matrices import compare, paper_configuration
 
@@ -520,6 +556,15 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
     p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=cmd_sweep, seed=None)
+
+    p = sub.add_parser("compare", help="the nonlinear scene against the engine's and the paper's linear models")
+    scenario_args(p)
+    p.set_defaults(scenario="release")
+    p.add_argument("--amplitudes", default="0.001,0.01,0.05,0.1", metavar="A1,A2", help="initial displacements [rad]")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and MCAP logs")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.set_defaults(func=cmd_compare, seed=None)
 
     p = sub.add_parser("paper-model", help="the paper's linear model (4.1-4.2) against the engine's, entry by entry")
     scenario_args(p)

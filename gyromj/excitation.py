@@ -47,6 +47,7 @@ class PedestalExcitation:
         self.dofs = np.array([m.joint(j).dofadr[0] for j in AXES])
         self.qadr = np.array([m.joint(j).qposadr[0] for j in AXES])
         self.q0 = start.qpos[self.qadr].copy()
+        self.scale = e.scale
         self.recording = load_recording(e.recording, e.recording_start, s.duration) if e.source == "recorded" else None
         self.omega, self.amplitude, self.phase = [], [], []
         t = np.arange(0.0, s.duration, self.dt)
@@ -73,14 +74,14 @@ class PedestalExcitation:
             r = self.recording
             at = [np.array([np.interp(t, r["t"], r[f"{axis}_{kind}"]) for axis in ("pitch", "tilt")])
                   for kind in ("angle", "rate", "acc")]  # fmt: skip
-            return self.q0 + at[0], at[1], at[2]
+            return self.q0 + self.scale * at[0], self.scale * at[1], self.scale * at[2]
         q, v, a = self.q0.copy(), np.zeros(2), np.zeros(2)
         for k in range(2):
             w, amp, ph = self.omega[k], self.amplitude[k], self.phase[k]
             s, c = np.sin(w * t + ph), np.cos(w * t + ph)
-            q[k] -= np.sum(amp / w**2 * s)
-            v[k] -= np.sum(amp / w * c)
-            a[k] += np.sum(amp * s)
+            q[k] -= self.scale * np.sum(amp / w**2 * s)
+            v[k] -= self.scale * np.sum(amp / w * c)
+            a[k] += self.scale * np.sum(amp * s)
         return q, v, a
 
     def __call__(self, d: mujoco.MjData) -> None:

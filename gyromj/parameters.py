@@ -301,6 +301,7 @@ class Excitation(Section):
     )
     recording: str = q("", "-", "the recording (.npz; in a scenario file: relative to its folder)")
     recording_start: float = q(1.0, "s", "where in the recording the replay starts", ge=0)
+    scale: float = q(1.0, "-", "factor on the whole prescribed motion (gyromj compare's amplitude)", ge=0)
     pitch_acc_std: float = q(11.5348, "rad/s^2", "P: the paper's pedestal pitch figure (§3)", ge=0)
     tilt_acc_std: float = q(7.9355, "rad/s^2", "P: the paper's pedestal tilt figure (§3)", ge=0)
     band: list[Positive] = qv(

@@ -1,0 +1,65 @@
+"""gyromj compare: the nonlinear scene against the engine's and the paper's linear models."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from mcap.reader import make_reader
+
+from gyromj.cli import EXIT_BAD_INPUT, main
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    args = ["compare", "release", "--amplitudes", "0.001,0.05", "--duration", "0.6", "--out", str(out / "figs")]
+    assert main([*args, "--summary-json", str(out / "s.json")]) == 0
+    return out, json.loads((out / "s.json").read_text())
+
+
+def test_engine_linearisation_agrees_within_one_percent_at_a_milliradian(compared):
+    _, summary = compared
+    per_state = summary["details"]["engine_closed_loop@0.001"]["per_state"]
+    angles = [n for n in summary["state_names"] if not n.endswith("_rate")]
+    assert len(angles) == 7
+    for name in angles:
+        assert per_state[name]["rms_error_rel"] <= 0.01, name
+    # and the difference grows with the amplitude
+    rms = summary["rms_error_rel"]["engine_closed_loop"]
+    assert rms["0.05"] > 5 * rms["0.001"]
+    assert summary["linear_validity_amplitude_rad"] in (0.001, 0.05)
+
+
+def test_summary_has_the_stable_keys(compared):
+    _, summary = compared
+    assert set(summary["rms_error_rel"]) == {
+        "engine_closed_loop",
+        "engine_open_loop",
+        "paper_closed_loop",
+        "paper_open_loop",
+    }
+    assert summary["paper_model_ab_max_entry_rel_diff"] <= 1e-3
+    assert summary["paper_model_ab_max_entry_rel_diff_real_frames"] > 0.5
+    state = summary["details"]["engine_open_loop@0.05"]["per_state"]["platform_roll"]
+    assert set(state) == {"rms_error_rel", "peak_error_rel", "rms_error", "first_exceeds_10pct_s"}
+
+
+def test_one_mcap_per_case_with_a_topic_per_model(compared):
+    out, summary = compared
+    path = out / "figs" / "compare-closed_loop-0.001.mcap"
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        first = next(reader.iter_messages(topics=["/engine/state"]))
+    assert topics == {"/nonlinear/state", "/engine/state", "/paper/state"}
+    assert set(json.loads(first[2].data)) == set(summary["state_names"])
+    assert all(p.endswith(".png") for p in summary["figures"]) and len(summary["figures"]) == 5
+
+
+def test_bad_input(tmp_path, capsys):
+    assert main(["compare", "release", "--amplitudes", "0.01,x", "--out", str(tmp_path / "a")]) == EXIT_BAD_INPUT
+    assert "--amplitudes" in capsys.readouterr().err
+    assert main(["compare", "release", "--amplitudes", "2", "--out", str(tmp_path / "b")]) == EXIT_BAD_INPUT
+    assert main(["compare", "bump", "--amplitudes", "0.01", "--out", str(tmp_path / "c")]) == EXIT_BAD_INPUT
+    assert "fixed-base" in capsys.readouterr().err
