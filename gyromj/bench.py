@@ -102,7 +102,9 @@ def peak_memory_mb(scenario: str, duration: float) -> float:
             "'--set', 'sim.progress=false', '--set', 'study.seeds=1', '--set', 'study.control_off_baseline=false']); "
             "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(rc)"
         )
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        # cwd: not the repository root, where `-c` would import the source tree instead of the package
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp)
+        out = run.stdout
         return float(out.split("PEAK")[-1])
 
 

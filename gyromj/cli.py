@@ -575,6 +575,10 @@ def make_parser() -> argparse.ArgumentParser:
                        add_help=False)  # fmt: skip
     p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
 
+    p = sub.add_parser("reproduce", help="every study of the paper and a report (report.md) against its claims",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.reproduce.main
+
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
     p.add_argument("log", metavar="FILE.mcap")
     p.set_defaults(func=cmd_info)
@@ -599,6 +603,10 @@ def main(argv: list[str] | None = None) -> int:
         from gyromj.bench import main as bench
 
         return bench(argv[1:])
+    if argv[:1] == ["reproduce"]:
+        from gyromj.reproduce import main as reproduce
+
+        return reproduce(argv[1:])
     args = make_parser().parse_args(argv)
     try:
         return args.func(args)

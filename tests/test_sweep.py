@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -69,7 +70,10 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
     out = tmp_path / "sweep"
     args = [sys.executable, "-m", "gyromj.cli", "sweep", "rest", "--grid", "vehicle.speed=0,1,2,3,4,5"]
     args += ["--duration", "0.5", "--workers", "1", "--out", str(out)]
-    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    # run from tmp_path: from the repository's root, `-m` would import the source tree, not the installed package
+    process = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, cwd=tmp_path
+    )
     deadline = time.monotonic() + 120
     while not list((out / "runs").glob("*.json")) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -77,6 +81,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
     assert process.wait(timeout=60) == 130
     finished = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
     assert 1 <= len(finished) < 6
+    assert all(json.loads(p.read_text())["status"] == "ok" for p in (out / "runs").glob("*.json"))
     assert main(["sweep", "rest", "--grid", "vehicle.speed=0,1,2,3,4,5", "--duration", "0.5", "--out", str(out)]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
     assert len(after) == 6
