@@ -241,8 +241,8 @@ def reproduce(out: Path, quick: bool = False, workers: int = 2, progress=print) 
                 continue
             summary = json.loads((out / "summaries" / f"{tag}.json").read_text())
             (halved_results if halved else results)[st.key] = summary
-            if not halved:
-                commands[st.key] = " ".join(shlex.quote(c) for c in cmd)
+            if not halved:  # shown with DIR for the output folder
+                commands[st.key] = " ".join(shlex.quote(c) for c in cmd).replace(str(out), "DIR")
     figures = draw_figures(out, results)
     report = write_report(out, results, halved_results, commands, figures, failures, time.perf_counter() - start, quick)
     return report
@@ -268,7 +268,9 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
         "",
         f"Commit `{commit()}`; parameter hash `{parameter_hash()}` (sha256 of every study's resolved "
         f"parameter set); {wall / 60:.1f} min on this machine{' — QUICK RUN: shortened studies' if quick else ''}. "
-        "Made by `gyromj reproduce`.",
+        "Made by `gyromj reproduce --out DIR`; each command below is what ran (DIR: this folder). The last column is "
+        "how much the figure moves when the same command runs with the physics timestep halved "
+        f"(`--set {HALVED}`); a move beyond 2 % is flagged.",
         "",
         "| claim of the paper | paper | ours | verdict | command | change at h/2 |",
         "|---|---|---|---|---|---|",
@@ -282,7 +284,7 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
         if all(s in halved for s in c.studies):
             other = c.ours(halved)
             change = (other - value) / value if value else 0.0
-            moved = f"{100 * change:+.2f} %" + (" **⚑ > 2 %**" if abs(change) > MOVES_FLAG else "")
+            moved = f"{100 * change:+.3f} %" + (" **⚑ > 2 %**" if abs(change) > MOVES_FLAG else "")
         elif c.studies == ["compare"]:
             moved = "(linear models: no physics step)"
         cmd = " ; ".join(f"`{commands[s]}`" for s in c.studies)
