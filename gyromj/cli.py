@@ -490,12 +490,12 @@ def make_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def scenario_args(p: argparse.ArgumentParser) -> None:
+    def scenario_args(p: argparse.ArgumentParser, default: str = DEFAULT_SCENARIO) -> None:
         p.add_argument(
             "scenario",
             nargs="?",
-            default=DEFAULT_SCENARIO,
-            help=f"bundled scenario name or path of a .toml file (default: {DEFAULT_SCENARIO})",
+            default=default,
+            help=f"bundled scenario name or path of a .toml file (default: {default})",
         )
         p.add_argument(
             "--set",
@@ -558,8 +558,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep, seed=None)
 
     p = sub.add_parser("compare", help="the nonlinear scene against the engine's and the paper's linear models")
-    scenario_args(p)
-    p.set_defaults(scenario="release")
+    scenario_args(p, default="release")
     p.add_argument("--amplitudes", default="0.001,0.01,0.05,0.1", metavar="A1,A2", help="initial displacements [rad]")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and MCAP logs")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
