@@ -32,7 +32,7 @@ import numpy as np
 
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
-from gyromj.model import CORRECTION_MOTORS, Scene
+from gyromj.model import CORRECTION_MOTORS, Scene, sensor_slice
 from gyromj.scenario import ConfigError, scenario_dir
 
 
@@ -132,26 +132,22 @@ class PlatformController:
         # Motor k drives SUBSYSTEM_JOINTS[motor_joint[k]] (motor names are their joints' names).
         self.motor_joint = np.array([SUBSYSTEM_JOINTS.index(a) for a in CORRECTION_MOTORS])
 
-        def sensor(name: str) -> slice:
-            sens = m.sensor(name)
-            return slice(int(sens.adr[0]), int(sens.adr[0] + sens.dim[0]))
-
         # Where each state comes from, resolved once (x: angles of SUBSYSTEM_JOINTS, then their rates).
         self.gyro_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in GYRO_JOINTS])
-        self.gyro_angle = np.array([sensor(f"{j}_angle").start for j in GYRO_JOINTS])
-        self.gyro_rate = np.array([sensor(f"{j}_rate").start for j in GYRO_JOINTS])
+        self.gyro_angle = np.array([sensor_slice(m, f"{j}_angle").start for j in GYRO_JOINTS])
+        self.gyro_rate = np.array([sensor_slice(m, f"{j}_rate").start for j in GYRO_JOINTS])
         self.platform_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in PLATFORM_AXES])
         self.platform_axis = np.array(list(PLATFORM_AXES.values()))
         self.ff_platform_q = self.s_qadr[self.platform_pos]
         self.ff_platform_v = self.s_dofs[self.platform_pos]
         self.ff_gyro_q = self.s_qadr[self.gyro_pos]
         self.ff_gyro_v = self.s_dofs[self.gyro_pos]
-        self.platform_quat = sensor("platform_attitude")
-        self.platform_gyro = sensor("platform_imu_gyro")
+        self.platform_quat = sensor_slice(m, "platform_attitude")
+        self.platform_gyro = sensor_slice(m, "platform_imu_gyro")
         mount = s.platform.mount
-        self.base_quat = sensor(f"{mount}_attitude")
-        self.base_gyro = sensor(f"{mount}_imu_gyro")
-        self.base_angacc = sensor(f"{mount}_angacc")
+        self.base_quat = sensor_slice(m, f"{mount}_attitude")
+        self.base_gyro = sensor_slice(m, f"{mount}_imu_gyro")
+        self.base_angacc = sensor_slice(m, f"{mount}_angacc")
         self.rng = np.random.default_rng(s.seed + 1)
         self.noise = (s.control.angle_noise, s.control.rate_noise)
         self.bias = (s.control.angle_bias, s.control.rate_bias)

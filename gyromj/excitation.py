@@ -22,15 +22,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gyromj.model import Scene
+from gyromj.model import Scene, sensor_slice
 from gyromj.scenario import ConfigError
 from gyromj.signals import quat_to_euler
-
-
-def _sensor_slice(m: mujoco.MjModel, name: str) -> slice:
-    s = m.sensor(name)
-    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
-
 
 AXES = ("pedestal_pitch", "pedestal_tilt")
 
@@ -62,8 +56,7 @@ class PedestalExcitation:
             self.phase.append(phase)
         wn = 2 * np.pi * e.tracking_frequency
         self.kp, self.kd = wn**2, 2 * 0.7 * wn
-        site = m.sensor("pedestal_angacc")
-        self.acc_index = slice(int(site.adr[0]), int(site.adr[0] + 3))
+        self.acc_index = sensor_slice(m, "pedestal_angacc")
         self.acc_sum = np.zeros(2)
         self.acc_sq_sum = np.zeros(2)
         self.samples = 0
@@ -146,8 +139,8 @@ class PedestalRecorder:
     def __init__(self, scene: Scene, path: Path):
         m = scene.model
         self.path = path
-        self.quat = _sensor_slice(m, "pedestal_attitude")
-        self.gyro = _sensor_slice(m, "pedestal_imu_gyro")
+        self.quat = sensor_slice(m, "pedestal_attitude")
+        self.gyro = sensor_slice(m, "pedestal_imu_gyro")
         self.site = m.site("pedestal_imu").id
         self.rows: list[tuple[float, ...]] = []
         self.scene = scene

@@ -47,6 +47,12 @@ EXCITATION_HELD = tuple(j for j in LAUNCHER_JOINTS if j not in ("pedestal_pitch"
 OPERATING_POINT = "operating_point"
 
 
+def sensor_slice(model: mujoco.MjModel, name: str) -> slice:
+    """Where a named sensor's values lie in ``d.sensordata``."""
+    sensor = model.sensor(name)
+    return slice(int(sensor.adr[0]), int(sensor.adr[0] + sensor.dim[0]))
+
+
 def mjcf_dir() -> Path:
     """The folder of the bundled MJCF files."""
     return Path(str(resources.files("gyromj.mjcf")))

@@ -25,6 +25,7 @@ from gyromj.model import (
     PLATFORM_JOINTS,
     SPIN_JOINTS,
     Scene,
+    sensor_slice,
 )
 
 
@@ -82,8 +83,8 @@ class Signals:
         self.scene = scene
 
         def sensor(name: str) -> list[int]:
-            s = m.sensor(name)
-            return list(range(int(s.adr[0]), int(s.adr[0] + s.dim[0])))
+            where = sensor_slice(m, name)
+            return list(range(where.start, where.stop))
 
         present = scene.has_joint
         # Joints a scene has locked (a fixed base) read as zero.

@@ -21,16 +21,11 @@ import mujoco
 import numpy as np
 from scipy import signal
 
-from gyromj.model import Scene
+from gyromj.model import Scene, sensor_slice
 from gyromj.signals import quat_to_euler
 
 ISOLATION_FREQUENCIES = (1, 2, 5, 10, 20)  # Hz, the reported points (domain.md §4.1)
 CURVE_MAX_HZ = 50.0
-
-
-def _sensor(m: mujoco.MjModel, name: str) -> slice:
-    s = m.sensor(name)
-    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
 
 
 BLOCK = 250  # control periods gathered before a block is processed (vectorised): memory stays bounded
@@ -78,7 +73,7 @@ class LauncherVibration(Blocked):
         m = scene.model
         fs = 1.0 / s.sim.ctrl_dt
         self.dt = s.sim.ctrl_dt
-        ped, tur = _sensor(m, "pedestal_imu_gyro"), _sensor(m, "turret_imu_gyro")
+        ped, tur = sensor_slice(m, "pedestal_imu_gyro"), sensor_slice(m, "turret_imu_gyro")
         # pitch (about y) and tilt (about x) of each body, from the rate gyros (body axes)
         self.index = np.array([ped.start + 1, ped.start, tur.start + 1, tur.start])
         self.sos = signal.butter(4, s.study.accel_lowpass, fs=fs, output="sos")
@@ -180,8 +175,8 @@ class Stabilisation(Blocked):
         s = scene.scenario
         m = scene.model
         self.scene = scene
-        sensors = [_sensor(m, n) for n in ("platform_attitude", "pedestal_attitude")]
-        gyros = [_sensor(m, n) for n in ("platform_imu_gyro", "pedestal_imu_gyro")]
+        sensors = [sensor_slice(m, n) for n in ("platform_attitude", "pedestal_attitude")]
+        gyros = [sensor_slice(m, n) for n in ("platform_imu_gyro", "pedestal_imu_gyro")]
         self.sensor_index = np.concatenate([np.arange(x.start, x.stop) for x in sensors])
         self.gyro_index = np.concatenate([np.arange(x.start, x.stop) for x in gyros])
         self.sites = np.array([m.site("platform_imu").id, m.site("pedestal_imu").id])
