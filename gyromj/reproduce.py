@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gyromj.scenario import load
+from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
 HALVED = "sim.timestep=5e-05"
 MOVES_FLAG = 0.02
@@ -67,7 +68,6 @@ STUDIES = [
     Study("battlefield", "battlefield"),
     Study("compare", "release", kind="compare", halve=False),
 ]
-PAPER = {"pedestal_pitch": 11.5348, "pedestal_tilt": 7.9355, "turret_pitch": 28.0760, "turret_tilt": 53.9298}
 
 
 @dataclass
@@ -190,12 +190,14 @@ def parameter_hash() -> str:
 
 
 def commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
-        return out + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+    """The package's commit (gyromj.mcaplog.git_commit, as the logs record it), marked when the checkout has
+    uncommitted changes."""
+    from gyromj.mcaplog import git_commit
+
+    found = git_commit()
+    status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
+                            cwd=Path(__file__).resolve().parent)  # fmt: skip
+    return found + (" (with uncommitted changes)" if found != "unknown" and status.stdout.strip() else "")
 
 
 def _run(cmd: list[str], log: Path) -> tuple[int, float]:

@@ -24,6 +24,14 @@ from scipy import signal
 from gyromj.model import Scene, sensor_slice
 from gyromj.signals import quat_to_euler
 
+# The paper's standard deviations of the launcher's angular accelerations [rad/s^2] (§3, Figs. 6-7), in
+# LauncherVibration.KEYS order: the calibration's targets.
+PAPER_LAUNCHER_SIGMA = {
+    "pedestal_pitch": 11.5348,
+    "pedestal_tilt": 7.9355,
+    "turret_pitch": 28.0760,
+    "turret_tilt": 53.9298,
+}
 ISOLATION_FREQUENCIES = (1, 2, 5, 10, 20)  # Hz, the reported points (domain.md §4.1)
 CURVE_MAX_HZ = 50.0
 
@@ -64,7 +72,7 @@ class Blocked:
 class LauncherVibration(Blocked):
     """Standard deviations of the launcher's filtered inertial angular accelerations (observer)."""
 
-    KEYS = ("pedestal_pitch", "pedestal_tilt", "turret_pitch", "turret_tilt")
+    KEYS = tuple(PAPER_LAUNCHER_SIGMA)  # pitch and tilt of the pedestal, then of the turret
     width = 5  # time, then the rates in KEYS order
 
     def __init__(self, scene: Scene):

@@ -4,20 +4,19 @@ A scenario's ``[study]`` asks for them: ``seeds = 5`` runs seeds seed .. seed+4 
 launcher's figures as their mean and spread (the sample standard deviation over the seeds);
 ``control_off_baseline = true`` runs the same seed with control.mode = none and reports its isolation
 beside the closed loop's. The companions run in worker processes (spawned, one per core) while the
-primary run goes on in the calling process; each writes its own MCAP log beside the primary's.
+primary run goes on in the calling process (gyromj.executor's local workers); each writes its own MCAP
+log beside the primary's.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
-from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from gyromj.executor import LocalExecutor
 from gyromj.scenario import Scenario, validate
 from gyromj.statistics import LauncherVibration
 
@@ -38,12 +37,9 @@ def companion_log_path(primary: Path, label: str) -> Path:
     return primary.with_name(f"{primary.stem}.{label}{primary.suffix}")
 
 
-def _quiet_worker() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the primary process decides when to stop
-
-
-def run_companion(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> dict[str, Any]:
-    """Run one companion (in a worker process) and return its summary."""
+def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> dict[str, Any]:
+    """Validate a dumped scenario, run it (logged to log_path when given) and return its summary: the
+    unit of work that companion runs and sweeps send to worker processes."""
     from gyromj.mcaplog import McapLog
     from gyromj.model import build
     from gyromj.simulate import run
@@ -64,34 +60,24 @@ def run_companion(raw: dict[str, Any], log_path: str | None, source: str, force:
 
 
 class Companions:
-    """Starts the companion runs in worker processes and gathers their summaries."""
+    """Starts the companion runs on local worker processes and gathers their summaries."""
 
     def __init__(self, s: Scenario, primary_log: Path | None, source: str, force: bool = False):
         self.runs = companions(s)
-        self.futures: dict[str, Future] = {}
-        self.logs: dict[str, str | None] = {}
-        self.pool: ProcessPoolExecutor | None = None
+        self.futures: dict[str, Any] = {}
+        self.executor: LocalExecutor | None = None
         if not self.runs:
             return
-        self.pool = ProcessPoolExecutor(
-            max_workers=min(len(self.runs), os.cpu_count() or 1),
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_quiet_worker,
-        )
+        self.executor = LocalExecutor(min(len(self.runs), os.cpu_count() or 1))
         for label, c in self.runs.items():
             path = str(companion_log_path(primary_log, label)) if primary_log is not None else None
-            self.logs[label] = path
             raw = c.model_copy(update={"sim": c.sim.model_copy(update={"progress": False})}).model_dump(by_alias=True)
             text = source + f"\n# companion run {label}: seed {c.seed}, control.mode {c.control.mode}\n"
-            self.futures[label] = self.pool.submit(run_companion, raw, path, text, force)
+            self.futures[label] = self.executor.submit(run_logged, raw, path, text, force)
 
     def cancel(self) -> None:
-        if self.pool is not None:
-            for future in self.futures.values():
-                future.cancel()
-            for process in list(getattr(self.pool, "_processes", {}).values()):
-                process.terminate()
-            self.pool.shutdown(wait=True, cancel_futures=True)
+        if self.executor is not None:
+            self.executor.close(cancel=True)
 
     def gather(self) -> dict[str, dict[str, Any]]:
         """Each companion's summary, or {"error": ...} for one that failed."""
@@ -101,8 +87,8 @@ class Companions:
                 results[label] = future.result()
             except Exception as exc:  # one failed companion does not lose the others
                 results[label] = {"error": f"{type(exc).__name__}: {exc}"}
-        if self.pool is not None:
-            self.pool.shutdown()
+        if self.executor is not None:
+            self.executor.close()
         return results
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gyromj.scenario import ConfigError, Scenario, load, validate
+from gyromj.scenario import ConfigError, Scenario, load
 
 RESULTS = "results.csv"
 FIRST_COLUMNS = ["run_id", "status", "seed", "wall_time_s", "error"]
@@ -112,20 +112,11 @@ def flatten(summary: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def execute(raw: dict[str, Any], log_path: str | None) -> dict[str, Any]:
     """Run one sweep cell (in a worker) and return its status, wall time and flattened summary."""
+    from gyromj.study import run_logged
+
     start = time.perf_counter()
     try:
-        from gyromj.mcaplog import McapLog
-        from gyromj.model import build
-        from gyromj.simulate import run
-
-        s = validate(raw)
-        scene = build(s)
-        log = McapLog(scene, Path(log_path), scenario_source=json.dumps(raw), force=True) if log_path else None
-        try:
-            summary = run(s, scene=scene, observers=[log] if log else []).summary
-        finally:
-            if log is not None:
-                log.close()
+        summary = run_logged(raw, log_path, json.dumps(raw), force=True)
         return {"status": "ok", "error": "", "wall_time_s": time.perf_counter() - start, "summary": flatten(summary)}
     except Exception as exc:  # recorded, and the sweep goes on
         return {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": time.perf_counter() - start}

@@ -22,12 +22,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from scipy.optimize import minimize
 
-PAPER = {
-    "pedestal_pitch": 11.5348,
-    "pedestal_tilt": 7.9355,
-    "turret_pitch": 28.0760,
-    "turret_tilt": 53.9298,
-}
+from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
+
 # The elements' stiffness and damping (each set of four equal), and where the turret's and pedestal's
 # elements sit across the vehicle (their half-widths set the tilt stiffness apart from the pitch one).
 PARAMETERS = (

@@ -8,13 +8,7 @@ import json
 import pytest
 
 from gyromj.cli import main
-
-PAPER = {
-    "pedestal_pitch": 11.5348,
-    "pedestal_tilt": 7.9355,
-    "turret_pitch": 28.0760,
-    "turret_tilt": 53.9298,
-}
+from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
 
 def run_summary(tmp_path, *args: str) -> dict:
