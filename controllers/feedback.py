@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,19 +33,12 @@ import numpy as np
 
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
-from gyromj.model import CORRECTION_MOTORS, Scene, sensor_slice
-from gyromj.scenario import ConfigError, scenario_dir
-
-
-def _euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(roll, pitch, yaw), z-y-x order, of one unit quaternion [w, x, y, z] (gyromj.signals.quat_to_euler
-    for one, in plain floats: cheaper than numpy at this size)."""
-    return (
-        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-        math.asin(min(1.0, max(-1.0, 2 * (w * y - z * x)))),
-        math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
-    )
-
+from gyromj.errors import ConfigError
+from gyromj.model import Scene, sensor_slice
+from gyromj.names import CORRECTION_MOTORS
+from gyromj.rotations import euler
+from gyromj.scenario import scenario_dir
+from gyromj.summary import Part
 
 # Platform joints within SUBSYSTEM_JOINTS and the inertial axis each one turns about (x, y, z).
 PLATFORM_AXES = {"platform_roll": 0, "platform_pitch": 1, "platform_yaw": 2}
@@ -182,7 +176,7 @@ class PlatformController:
         x = np.empty(14)
         x[self.gyro_pos] = sd[self.gyro_angle]
         x[7 + self.gyro_pos] = sd[self.gyro_rate]
-        x[self.platform_pos] = np.array(_euler(*sd[self.platform_quat].tolist()))[self.platform_axis]
+        x[self.platform_pos] = np.array(euler(*sd[self.platform_quat].tolist()))[self.platform_axis]
         x[7 + self.platform_pos] = sd[self.platform_gyro][self.platform_axis]
         angle_noise, rate_noise = self.noise
         angle_bias, rate_bias = self.bias
@@ -198,7 +192,7 @@ class PlatformController:
         """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion."""
         m, dd = self.ff_model, self.ff_data
         sd = d.sensordata
-        base = np.array(_euler(*sd[self.base_quat].tolist()))
+        base = np.array(euler(*sd[self.base_quat].tolist()))
         base_rate = sd[self.base_gyro]
         base_acc = sd[self.base_angacc]
         dd.qpos[:], dd.qvel[:], dd.qacc[:] = d.qpos, d.qvel, d.qacc
@@ -219,6 +213,10 @@ class PlatformController:
         return u
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        self.before_step(d)
+
+    def before_step(self, d: mujoco.MjData) -> None:
+        """Set d.ctrl of the seven correction motors for this control period (a run component)."""
         ref, ref_rate, ref_acc = self.reference(d.time)
         x = self.measured_state(d)
         x_p = np.zeros(14)
@@ -248,23 +246,56 @@ class PlatformController:
         if self.cone is not None and t >= 0.5:  # after the first 0.5 s (the paper's Fig. 19 start-up)
             self.tracking_peak = max(self.tracking_peak, float(np.sqrt(error @ error)))
 
-    def summary(self) -> dict[str, Any]:
-        """The control figures of the run (stable keys of --summary-json)."""
+    def summary(self) -> ControlFigures:
+        """The control figures of the run."""
         n = max(self.periods, 1)
         displaced = (self.initial_error or 0.0) >= 1e-3
-        out: dict[str, Any] = {
-            "control_mode": self.mode,
-            "lqr_design": self.gains.design,
-            "lqr_weights": self.weights_source,
-            "lqr_spectral_radius": self.gains.spectral_radius,
-            "platform_itae_rad_s2": self.itae,
+        return ControlFigures(
+            mode=self.mode,
+            lqr_design=self.gains.design,
+            lqr_weights=self.weights_source,
+            lqr_spectral_radius=self.gains.spectral_radius,
+            itae_rad_s2=self.itae,
             # to 2 % of the initial displacement (None without one of at least 1 mrad); a run that never
             # settles reports its length, with settled false
-            "settling_time_s": self.last_unsettled if displaced else None,
-            "settled": displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
-            "max_abs_torque_nm": {a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
-            "saturation_fraction": {a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
+            settling_time_s=self.last_unsettled if displaced else None,
+            settled=displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
+            max_abs_torque_nm={a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
+            saturation_fraction={a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
+            # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
+            tracking_error_rel=self.tracking_peak / self.cone[0] if self.cone is not None else None,
+        )
+
+
+@dataclass(frozen=True)
+class ControlFigures(Part):
+    """The platform controller's figures. itae_rad_s2: integral of t |e| dt of the platform's inertial
+    attitude error [rad s^2]; settling_time_s: when the error last exceeded 2 % of its initial value [s];
+    max_abs_torque_nm: the largest unclipped command per motor [N m]; saturation_fraction: the fraction of
+    control periods each motor's command exceeded its limit [-]; tracking_error_rel: the cone's largest
+    error after 0.5 s over its half-angle [-]."""
+
+    mode: str
+    lqr_design: str
+    lqr_weights: str
+    lqr_spectral_radius: float
+    itae_rad_s2: float
+    settling_time_s: float | None
+    settled: bool
+    max_abs_torque_nm: Mapping[str, float]
+    saturation_fraction: Mapping[str, float]
+    tracking_error_rel: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "control_mode": self.mode,
+            "lqr_design": self.lqr_design,
+            "lqr_weights": self.lqr_weights,
+            "lqr_spectral_radius": self.lqr_spectral_radius,
+            "platform_itae_rad_s2": self.itae_rad_s2,
+            "settling_time_s": self.settling_time_s,
+            "settled": self.settled,
+            "max_abs_torque_nm": dict(self.max_abs_torque_nm),
+            "saturation_fraction": dict(self.saturation_fraction),
+            "tracking_error_rel": self.tracking_error_rel,
         }
-        # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
-        out["tracking_error_rel"] = self.tracking_peak / self.cone[0] if self.cone is not None else None
-        return out

@@ -20,7 +20,8 @@ import control
 import mujoco
 import numpy as np
 
-from gyromj.model import CORRECTION_MOTORS, SPIN_JOINTS, Scene
+from gyromj.model import Scene
+from gyromj.names import CORRECTION_MOTORS, SPIN_JOINTS
 
 
 @dataclass

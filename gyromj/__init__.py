@@ -5,30 +5,72 @@ The notebook API::
 
     import gyromj
     scenario = gyromj.load_scenario("bump", overrides=["vehicle.speed=5"])
-    scene = gyromj.build(scenario)          # compiled MjModel + operating point
-    result = gyromj.run(scenario)           # headless run, returns a RunResult (summary, final state)
-    sys = gyromj.linearize(scene)           # control.StateSpace of the engine's linearisation
+    scene = gyromj.build(scenario)            # compiled MjModel + operating point
+    result = gyromj.run(scenario)             # one headless run: RunResult (typed summary, final state)
+    summary = gyromj.run_study(scenario)      # the run with its companions, as `gyromj run` prints it
+    summary.to_dict()                         # the --summary-json content
+    sys = gyromj.linearize(scene)             # control.StateSpace of the engine's linearisation
     plant = gyromj.linearize_platform(scene)  # the gyro platform on a prescribed base (the LQR's model)
+
+Names are imported on first use, so that ``import gyromj`` (and ``gyromj --help``) stays quick.
 """
 
-from gyromj.model import Scene, build
-from gyromj.scenario import ConfigError, Scenario, bundled_scenarios
-from gyromj.scenario import load as load_scenario
-from gyromj.simulate import PhysicsError, RunResult, run
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+from gyromj.errors import ConfigError, PhysicsError
+
+__version__ = "0.1.0"
+
+# public name -> (module, attribute)
+_LAZY = {
+    "Scene": ("gyromj.model", "Scene"),
+    "build": ("gyromj.model", "build"),
+    "Scenario": ("gyromj.scenario", "Scenario"),
+    "bundled_scenarios": ("gyromj.scenario", "bundled_scenarios"),
+    "load_scenario": ("gyromj.scenario", "load"),
+    "RunResult": ("gyromj.simulate", "RunResult"),
+    "RunSummary": ("gyromj.summary", "RunSummary"),
+    "run": ("gyromj.assembly", "run"),
+    "run_study": ("gyromj.study", "run_study"),
+}
+
+if TYPE_CHECKING:
+    from gyromj.assembly import run
+    from gyromj.model import Scene, build
+    from gyromj.scenario import Scenario, bundled_scenarios
+    from gyromj.scenario import load as load_scenario
+    from gyromj.simulate import RunResult
+    from gyromj.study import run_study
+    from gyromj.summary import RunSummary
 
 
-def linearize(scene: Scene | Scenario, **options):
+def __getattr__(name: str):
+    if name in _LAZY:
+        module, attribute = _LAZY[name]
+        value = getattr(import_module(module), attribute)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'gyromj' has no attribute {name!r}")
+
+
+def linearize(scene, **options):
     """The engine's continuous-time linearisation at the operating point, as a ``control.StateSpace``
-    (state: joint angles and rates, spin joints left out; inputs: the correction motors). Options go to
-    :func:`gyromj.controllers.linearize.linearize` (joints, actuators, data, eps)."""
+    (state: joint angles and rates, spin joints left out; inputs: the correction motors). scene: a Scene
+    or a Scenario. Options go to :func:`gyromj.controllers.linearize.linearize` (joints, actuators,
+    data, eps)."""
     from gyromj.controllers.linearize import linearize as engine_linearization
+    from gyromj.model import build
+    from gyromj.scenario import Scenario
 
     if isinstance(scene, Scenario):
         scene = build(scene)
     return engine_linearization(scene, **options).statespace()
 
 
-def linearize_platform(scene: Scene | Scenario):
+def linearize_platform(scene):
     """The gyro platform's model on a base with prescribed motion (the paper's, used for the LQR) as a
     ``control.StateSpace``: states gyro gimbal and platform angles and rates (14), inputs the seven
     correction motors followed by the base motion (angles, rates, accelerations of the mount's joints)."""
@@ -36,6 +78,8 @@ def linearize_platform(scene: Scene | Scenario):
     import numpy as np
 
     from gyromj.controllers.linearize import controlled_subsystem
+    from gyromj.model import build
+    from gyromj.scenario import Scenario
 
     if isinstance(scene, Scenario):
         scene = build(scene)
@@ -54,11 +98,12 @@ __all__ = [
     "ConfigError",
     "PhysicsError",
     "RunResult",
+    "RunSummary",
     "Scenario",
     "Scene",
     "build",
     "bundled_scenarios",
     "load_scenario",
     "run",
+    "run_study",
 ]
-__version__ = "0.1.0"

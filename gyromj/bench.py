@@ -27,7 +27,8 @@ from pathlib import Path
 
 import mujoco
 
-from gyromj.scenario import DEFAULT_SCENARIO, Scenario, load
+from gyromj.names import DEFAULT_SCENARIO
+from gyromj.scenario import Scenario, load
 
 
 def bare(s: Scenario) -> float:
@@ -43,12 +44,12 @@ def bare(s: Scenario) -> float:
 
 def loop(s: Scenario, log_path: Path | None, log_class=None) -> tuple[float, object]:
     """Wall time of one closed-loop run (logged to log_path when given) and its log."""
-    from gyromj.mcaplog import McapLog
+    from gyromj.assembly import run
+    from gyromj.mcaplog import LogOptions, McapLog
     from gyromj.model import build
-    from gyromj.simulate import run
 
     scene = build(s)
-    log = (log_class or McapLog)(scene, log_path, scenario_source="", force=True) if log_path else None
+    log = (log_class or McapLog)(scene, LogOptions(log_path, force=True)) if log_path else None
     start = time.perf_counter()
     run(s, scene=scene, observers=[log] if log else [])
     if log:

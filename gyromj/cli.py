@@ -1,7 +1,8 @@
 """The ``gyromj`` command line.
 
 Exit status: 0 success, 2 bad input (one line naming the field, the rule and the value), 3 the physics
-diverged (the message names MuJoCo's warning and the simulated time).
+diverged (the message names MuJoCo's warning and the simulated time), 130 / 143 interrupted by SIGINT /
+SIGTERM (every log closed). The module imports nothing heavy until a subcommand runs.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_INTERRUPTED = 128 + 2  # SIGINT
 
 
 def _scenario_overrides(args: argparse.Namespace) -> list[str]:
@@ -24,58 +26,6 @@ def _scenario_overrides(args: argparse.Namespace) -> list[str]:
     if getattr(args, "seed", None) is not None:
         overrides.append(f"seed={args.seed!r}")
     return overrides
-
-
-def _print_summary(summary: dict) -> None:
-    print(f"scenario {summary['scenario']} (seed {summary['seed']})")
-    print(
-        f"  simulated {summary['sim_time_s']:.3f} s in {summary['wall_time_s']:.2f} s of wall time "
-        f"({summary['realtime_factor']:.2f}x real time, {summary['physics_steps']} steps)"
-    )
-    angles = summary["peak_angle_rad"]
-    print("  peak angles [mrad]: " + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in angles.items()))
-    torques = summary["peak_torque_nm"]
-    print("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in torques.items()))
-    if "control_mode" in summary:
-        settle = summary["settling_time_s"]
-        line = f"  control {summary['control_mode']} ({summary['lqr_design']} LQR, weights {summary['lqr_weights']}): "
-        line += f"ITAE {summary['platform_itae_rad_s2']:.3g} rad s^2"
-        if settle is not None:
-            line += f", settling {settle:.3f} s" + ("" if summary["settled"] else " (not settled)")
-        if summary["tracking_error_rel"] is not None:
-            line += f", tracking error {100 * summary['tracking_error_rel']:.2f} % of the cone"
-        saturated = {k: v for k, v in summary["saturation_fraction"].items() if v > 0}
-        line += f", saturated: {saturated or 'never'}"
-        print(line)
-    print(
-        f"  platform attitude error: rms {1e3 * summary['platform_rms_error_rad']:.3g} mrad, "
-        f"peak {1e3 * summary['platform_peak_error_rad']:.3g} mrad; "
-        f"pedestal rms inertial angle {1e3 * summary['pedestal_rms_angle_rad']:.3g} mrad"
-    )
-    for label, key in (("closed loop" if "control_mode" in summary else "", "isolation_db"),
-                       ("control off", "isolation_db_control_off")):  # fmt: skip
-        if summary.get(key):
-            points = ", ".join(f"{f} Hz {v:+.1f}" for f, v in summary[key].items())
-            print(f"  isolation {label + ' ' if label else ''}[dB]: {points}")
-    if "launches" in summary:
-        for launch in summary["launches"]:
-            left = launch["exit_time_s"]
-            fate = f"left the rail at {left:.3f} s, {launch['exit_speed_m_s']:.2f} m/s" if left else "still on the rail"
-            print(f"  {launch['missile']}: released at {launch['release_time_s']:.3f} s, {fate}")
-    if "sigma_accel_pedestal_pitch_rad_s2" in summary:
-        seeds = summary.get("launcher_per_seed")
-        over = f" (mean over seeds {', '.join(seeds)}, +- spread)" if seeds else ""
-        print(f"  launcher angular acceleration std [rad/s^2]{over}:")
-        for body in ("pedestal", "turret"):
-            parts = []
-            for axis in ("pitch", "tilt"):
-                key = f"sigma_accel_{body}_{axis}_rad_s2"
-                spread = summary.get(f"{key}_spread")
-                parts.append(f"{axis} {summary[key]:.4g}" + (f" +- {spread:.2g}" if spread is not None else ""))
-            print(f"    {body}: " + ", ".join(parts))
-    if "pedestal_acc_std_rad_s2" in summary:
-        acc = summary["pedestal_acc_std_rad_s2"]
-        print(f"  pedestal angular acceleration std: pitch {acc['pitch']:.4g}, tilt {acc['tilt']:.4g} rad/s^2")
 
 
 def _check_writable(path: str, flag: str) -> Path:
@@ -125,10 +75,11 @@ class _StopSignal:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
-    from gyromj.mcaplog import McapLog, check_output_path, default_log_path
-    from gyromj.model import build
-    from gyromj.simulate import PhysicsError, run
-    from gyromj.study import Companions, companion_log_path, companions, merge
+    from gyromj.console import log_lines, summary_lines
+    from gyromj.errors import Interrupted, PhysicsError
+    from gyromj.mcaplog import LogOptions
+    from gyromj.outputs import default_log_path
+    from gyromj.study import run_study
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
@@ -136,83 +87,49 @@ def cmd_run(args: argparse.Namespace) -> int:
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
     if args.no_log and (args.out or args.live):
         raise ValueError("--no-log cannot be combined with --out or --live")
-    scene = build(s)
-    log = None
-    out = None
-    source = scenarios.resolve_path(args.scenario).read_text()
-    if args.set or args.duration is not None or args.seed is not None:
-        source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
-    if not args.no_log:
-        out = Path(args.out) if args.out else default_log_path(s.name)
-        check_output_path(out, args.force)
-        for label in companions(s):
-            check_output_path(companion_log_path(out, label), args.force)
-        log = McapLog(
-            scene,
-            out,
-            scenario_source=source,
-            signal_every=signal_every,
-            tf_every=tf_every,
-            force=args.force,
-            live=args.live,
-            live_port=args.live_port,
-        )
-        if args.live:
-            print(f"  serving live to Foxglove on ws://127.0.0.1:{args.live_port}", file=sys.stderr)
-    observers = [log] if log else []
-    recorder = None
+    record_path = None
     if args.record_pedestal:
-        from gyromj.excitation import PedestalRecorder
-
         record_path = _check_writable(args.record_pedestal, "--record-pedestal")
         if record_path.suffix != ".npz":
             raise ValueError(f"--record-pedestal {record_path}: must end in .npz")
-        recorder = PedestalRecorder(scene, record_path)
-        observers.append(recorder)
-    extra = Companions(s, out, source, force=args.force)
-    if extra.runs:
-        print(f"  companion runs in parallel: {', '.join(extra.runs)}", file=sys.stderr)
+    log = None
+    if not args.no_log:
+        source = scenarios.resolve_path(args.scenario).read_text()
+        if args.set or args.duration is not None or args.seed is not None:
+            source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
+        out = Path(args.out) if args.out else default_log_path(s.name)
+        log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
+
+    def announce(text: str) -> None:
+        print(f"  {text}", file=sys.stderr, flush=True)
+
     with _StopSignal() as stop:
         try:
-            result = run(s, scene=scene, observers=observers, stop=stop)
-        except PhysicsError as exc:
-            extra.cancel()
+            summary = run_study(s, log=log, record_pedestal=record_path, stop=stop, announce=announce)
+        except Interrupted as exc:
+            print(f"gyromj run: {exc} (by {signal.Signals(stop.received).name})", file=sys.stderr)
+            return 128 + stop.received
+        except PhysicsError:
             if log is not None:
-                log.close({"diverged": str(exc), "sim_time_s": exc.sim_time})
                 print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
             raise
-        except BaseException:
-            extra.cancel()
-            if log is not None:
-                log.close()
-            raise
-        if stop.received is not None:
-            extra.cancel()
-            summary = result.summary
-        else:
-            summary = merge(s, result.summary, extra.gather())
-    if log is not None:
-        summary["log"] = str(log.path)
-        log.close(summary)
-    _print_summary(summary)
-    if log is not None:
-        print(f"  log written to {log.path}")
-    for label, companion in summary.get("companion_runs", {}).items():
-        fate = f"error: {companion['error']}" if companion["error"] else f"log {companion['log'] or '(none)'}"
-        print(f"  companion {label}: {fate}")
-    if recorder is not None:
-        print(f"  pedestal motion recorded to {recorder.save()}")
+    for line in summary_lines(summary):
+        print(line)
+    if record_path is not None:
+        print(f"  pedestal motion recorded to {record_path}")
     if summary_path is not None:
-        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        summary_path.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
         print(f"  summary written to {summary_path}")
+    files = log_lines(summary)
     if stop.received is not None:
         name = signal.Signals(stop.received).name
-        print(
-            f"gyromj run: interrupted by {name} at t = {summary['sim_time_s']:.3f} s; "
-            "the log was closed and holds everything simulated up to then",
-            file=sys.stderr,
-        )
+        print(f"gyromj run: interrupted by {name} at t = {summary.sim_time_s:.3f} s; every log was closed "
+              "and holds everything simulated up to then:", file=sys.stderr)  # fmt: skip
+        for line in files:
+            print(line, file=sys.stderr)
         return 128 + stop.received
+    for line in files:
+        print(line)
     return 0
 
 
@@ -307,11 +224,15 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seconds(value: float | None) -> str:
+    return "not measured (no initial displacement)" if value is None else f"{value:.3f} s"
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     import numpy as np
 
     from gyromj import scenario as scenarios
-    from gyromj.controllers.tune import GROUPS, tune, write_weights
+    from gyromj.tuning import GROUPS, tune, write_weights
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     if s.control.mode not in ("correction", "both"):
@@ -336,11 +257,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         executor.close()
     print(
         f"initial weights: cost {result.initial.cost:.6g} (ITAE {result.initial.itae:.6g} rad s^2), "
-        f"settling {result.initial.settling_time_s:.3f} s"
+        f"settling {_seconds(result.initial.settling_time_s)}"
     )
     print(
         f"final weights:   cost {result.final.cost:.6g} (ITAE {result.final.itae:.6g} rad s^2), "
-        f"settling {result.final.settling_time_s:.3f} s"
+        f"settling {_seconds(result.final.settling_time_s)}"
     )
     print(
         f"unseen seed {result.holdout_seed}: initial {result.holdout_initial.cost:.6g}, "
@@ -482,12 +403,13 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    from gyromj.scenario import DEFAULT_SCENARIO
+    from gyromj.names import DEFAULT_SCENARIO
 
     parser = argparse.ArgumentParser(
         prog="gyromj",
         description="Gyro-stabilised platform on the elastic launcher of a self-propelled AA missile system (MuJoCo).",
     )
+    parser.add_argument("--version", action="version", version=f"gyromj {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def scenario_args(p: argparse.ArgumentParser, default: str = DEFAULT_SCENARIO) -> None:
@@ -593,30 +515,62 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("gyromj")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def main(argv: list[str] | None = None) -> int:
-    from gyromj.scenario import ConfigError
-    from gyromj.simulate import PhysicsError
+    """The error boundary of every subcommand: bad input exits 2 with one line, a divergence 3, an
+    interruption 128 + the signal (130 for Ctrl-C), never with a traceback."""
+    from gyromj.errors import PhysicsError
 
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["bench"]:
-        from gyromj.bench import main as bench
-
-        return bench(argv[1:])
-    if argv[:1] == ["reproduce"]:
-        from gyromj.reproduce import main as reproduce
-
-        return reproduce(argv[1:])
-    args = make_parser().parse_args(argv)
+    command = argv[0] if argv else "gyromj"
     try:
+        if command == "bench":
+            from gyromj.bench import main as bench
+
+            return bench(argv[1:])
+        if command == "reproduce":
+            from gyromj.reproduce import main as reproduce
+
+            return reproduce(argv[1:])
+        args = make_parser().parse_args(argv)
         return args.func(args)
-    except (ConfigError, ValueError) as exc:
-        print(f"gyromj {args.command}: {exc}", file=sys.stderr)
+    except ValueError as exc:  # ConfigError and every other bad-input error
+        if _caused_by_interrupt(exc):
+            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except PhysicsError as exc:
-        print(f"gyromj {args.command}: {exc}", file=sys.stderr)
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
+    except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (start-up, imports)
+        print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into `head` and the like
         return 0
+    except Exception as exc:
+        # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
+        if _caused_by_interrupt(exc):
+            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = exc.__cause__ or exc.__context__
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
 
 
 if __name__ == "__main__":

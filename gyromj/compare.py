@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from gyromj.scenario import ConfigError, Scenario
+from gyromj.errors import ConfigError
+from gyromj.scenario import Scenario
 
 MODELS = ("engine", "paper")
 LOOPS = ("closed_loop", "open_loop")
@@ -68,9 +69,9 @@ def comparison_scenario(s: Scenario, amplitude: float, closed: bool) -> Scenario
 def nonlinear_run(s: Scenario, base: list[str]) -> dict[str, np.ndarray]:
     """Once per control period: time, the subsystem's state (angles of SUBSYSTEM_JOINTS, then rates), the
     base joints' angles, rates and accelerations, and the programmed control the controller applied."""
+    from gyromj.assembly import run
     from gyromj.controllers.linearize import SUBSYSTEM_JOINTS
     from gyromj.model import build
-    from gyromj.simulate import run
 
     scene = build(s)
     m = scene.model
@@ -174,6 +175,7 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
     from gyromj.controllers.linearize import base_joints, controlled_subsystem
     from gyromj.model import build
     from gyromj.paper_model import paper_model
+    from gyromj.plots import plot_compare
 
     out.mkdir(parents=True, exist_ok=True)
     level = build(comparison_scenario(s, 0.0, closed=True))
@@ -220,7 +222,7 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
         ("paper_model_ab_max_entry_rel_diff_real_frames", True),
     ):
         summary[key] = compare_matrices(paper_configuration(str(s.name), [], real_frames=real))["max_entry_rel_diff"]
-    summary["figures"] = [str(p) for p in plot_compare(trajectories, rms, names, out)]
+    summary["figures"] = [str(p) for p in plot_compare(trajectories, rms, names, out, VALIDITY)]
     return summary
 
 
@@ -249,43 +251,3 @@ def write_mcap(path: Path, t: np.ndarray, runs: dict[str, np.ndarray], names: li
             "gyromj.compare", {"scenario": s.name, "initial_angles": json.dumps(s.platform.initial_angles)}
         )
         writer.finish()
-
-
-def plot_compare(trajectories, rms, names, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
-    for (amplitude, loop), (t, runs) in trajectories.items():
-        fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-        for row, joint in enumerate(("platform_roll", "platform_pitch", "platform_yaw")):
-            i = names.index(joint)
-            for model, style in (("nonlinear", "-"), ("engine", "--"), ("paper", ":")):
-                ax[row].plot(t, 1e3 * runs[model][:, i], style, label=model)
-            ax[row].set_ylabel(f"{joint} [mrad]")
-        ax[0].legend(loc="upper right")
-        ax[-1].set_xlabel("t [s]")
-        ax[0].set_title(f"{loop.replace('_', ' ')}, platform released {amplitude:g} rad off")
-        path = out / f"trajectories-{loop}-{amplitude:g}.png"
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for key, values in rms.items():
-        amps = sorted(float(a) for a in values)
-        kept = [a for a in amps if values[repr(a)] is not None]  # a diverged linear loop has no figure
-        if kept:
-            ax.loglog(kept, [max(values[repr(a)], 1e-12) for a in kept], "o-", label=key.replace("_", " "))
-    ax.axhline(VALIDITY, color="k", ls=":", lw=0.8, label="10 %")
-    ax.set_xlabel("initial displacement [rad]")
-    ax.set_ylabel("rms difference / rms signal (angles)")
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    path = out / "error_vs_amplitude.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [*written, path]

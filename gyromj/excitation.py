@@ -17,20 +17,37 @@ correction of drift: the pedestal then moves as prescribed, the platform's react
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
+from gyromj.errors import ConfigError
 from gyromj.model import Scene, sensor_slice
-from gyromj.scenario import ConfigError
-from gyromj.signals import quat_to_euler
+from gyromj.rotations import quat_to_euler
+from gyromj.summary import Part
 
 AXES = ("pedestal_pitch", "pedestal_tilt")
 
 
+@dataclass(frozen=True)
+class ExcitationFigures(Part):
+    """The standard deviation of the pedestal's inertial angular acceleration as the run measured it
+    (world frame: pitch about y, tilt about x) [rad/s^2]."""
+
+    pitch: float
+    tilt: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"pedestal_acc_std_rad_s2": {"pitch": self.pitch, "tilt": self.tilt}}
+
+
 class PedestalExcitation:
-    def __init__(self, scene: Scene, start: mujoco.MjData):
+    """Drives the pedestal's pitch and tilt along the prescribed motion (a run component)."""
+
+    def __init__(self, scene: Scene):
         s = scene.scenario
         e = s.excitation
         m = scene.model
@@ -40,7 +57,7 @@ class PedestalExcitation:
         self.dt = s.sim.ctrl_dt
         self.dofs = np.array([m.joint(j).dofadr[0] for j in AXES])
         self.qadr = np.array([m.joint(j).qposadr[0] for j in AXES])
-        self.q0 = start.qpos[self.qadr].copy()
+        self.q0 = np.zeros(len(AXES))
         self.scale = e.scale
         self.recording = load_recording(e.recording, e.recording_start, s.duration) if e.source == "recorded" else None
         self.omega, self.amplitude, self.phase = [], [], []
@@ -61,6 +78,9 @@ class PedestalExcitation:
         self.acc_sq_sum = np.zeros(2)
         self.samples = 0
 
+    def start(self, scene: Scene, data: mujoco.MjData) -> None:
+        self.q0 = data.qpos[self.qadr].copy()  # the motion is about the operating point
+
     def desired(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired pedestal [pitch, tilt] angle, rate and acceleration at time t."""
         if self.recording is not None:
@@ -77,7 +97,7 @@ class PedestalExcitation:
             a[k] += self.scale * np.sum(amp * s)
         return q, v, a
 
-    def __call__(self, d: mujoco.MjData) -> None:
+    def before_step(self, d: mujoco.MjData) -> None:
         t_mid = d.time + 0.5 * self.dt  # the force is held over the period: aim at its middle
         q_des, v_des, a_des = self.desired(t_mid)
         q, v = d.qpos[self.qadr], d.qvel[self.dofs]
@@ -95,10 +115,10 @@ class PedestalExcitation:
         self.acc_sq_sum += sample**2
         self.samples += 1
 
-    def summary(self) -> dict:
+    def summary(self) -> ExcitationFigures:
         n = max(self.samples, 1)
         std = np.sqrt(np.maximum(self.acc_sq_sum / n - (self.acc_sum / n) ** 2, 0.0))
-        return {"pedestal_acc_std_rad_s2": {"pitch": float(std[0]), "tilt": float(std[1])}}
+        return ExcitationFigures(pitch=float(std[0]), tilt=float(std[1]))
 
 
 RECORDED = ("angle", "rate")
@@ -145,7 +165,7 @@ class PedestalRecorder:
         self.rows: list[tuple[float, ...]] = []
         self.scene = scene
 
-    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+    def before_step(self, d: mujoco.MjData) -> None:
         roll, pitch, _ = quat_to_euler(d.sensordata[self.quat][None, :])[0]
         rate = d.site_xmat[self.site].reshape(3, 3) @ d.sensordata[self.gyro]
         self.rows.append((d.time, pitch, roll, rate[1], rate[0]))

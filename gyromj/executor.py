@@ -10,32 +10,37 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import signal
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the submitting process decides when to stop
+from gyromj.supervise import worker_init
 
 
 class LocalExecutor:
-    """Spawned worker processes on this machine."""
+    """Spawned worker processes on this machine, supervised (gyromj.supervise): they die with this
+    process, ignore Ctrl-C, and see ``request_stop()`` through ``gyromj.supervise.stop_requested()``."""
 
     def __init__(self, workers: int):
         self.workers = workers
+        context = multiprocessing.get_context("spawn")
+        self.stop_event = context.Event()
         self.pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint
+            max_workers=workers, mp_context=context, initializer=worker_init, initargs=(self.stop_event, os.getpid())
         )
 
     def submit(self, fn: Callable, *args: Any):
         return self.pool.submit(fn, *args)
 
+    def request_stop(self) -> None:
+        """Ask the running tasks to stop early and cleanly (they poll it; their logs are closed)."""
+        self.stop_event.set()
+
     def close(self, cancel: bool = False) -> None:
+        """Wait for the submitted work; cancel: end the workers at once instead (their work is lost)."""
         if cancel:
             for process in list(getattr(self.pool, "_processes", {}).values()):
-                process.terminate()
+                process.kill()
         self.pool.shutdown(wait=True, cancel_futures=cancel)
 
     def describe(self) -> str:
@@ -60,6 +65,9 @@ class ClusterExecutor:
 
     def submit(self, fn: Callable, *args: Any):
         return self.client.submit(fn, *args, pure=False)
+
+    def request_stop(self) -> None:
+        pass  # a cluster's workers are not this process's children: cancelling their futures ends them
 
     def close(self, cancel: bool = False) -> None:
         self.client.close()

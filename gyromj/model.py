@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Iterable
 from contextlib import contextmanager
@@ -17,34 +16,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gyromj.parameters import Gyro
-from gyromj.scenario import Scenario
-
-CORNERS = ("fl", "fr", "rl", "rr")
-# Mount elements 1..4: front left, front right, rear right, rear left (signs of x and y).
-MOUNT_SIGNS = ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))
-PLATFORM_JOINTS = ("platform_yaw", "platform_pitch", "platform_roll")
-GYRO_GIMBALS = ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner")
-SPIN_JOINTS = ("gyro1_spin", "gyro2_spin")
-# The seven correction motors (paper: M_kp1..3 and the gyro torquers M_kg), in this order everywhere.
-CORRECTION_MOTORS = (*PLATFORM_JOINTS, *GYRO_GIMBALS)
-MISSILES = ("missile_1", "missile_2", "missile_3", "missile_4")
-VEHICLE_JOINTS = ("vehicle_heave", "vehicle_pitch", "vehicle_roll", *(f"suspension_{c}" for c in CORNERS))
-# Every joint of the launcher: solved for the static equilibrium of the operating point (the missiles
-# settle on their soft latches), and held still by a scenario's fixed_base.
-LAUNCHER_JOINTS = (
-    *VEHICLE_JOINTS,
-    "pedestal_z",
-    "pedestal_pitch",
-    "pedestal_tilt",
-    "turret_z",
-    "turret_pitch",
-    "turret_tilt",
-    *(f"{m}_rail" for m in MISSILES),
+from gyromj.names import (
+    CORNERS,
+    EXCITATION_HELD,
+    LAUNCHER_JOINTS,
+    MISSILES,
+    MOUNT_SIGNS,
+    OPERATING_POINT,
+    PLATFORM_JOINTS,
+    SPIN_JOINTS,
 )
-# Held still while the pedestal's pitch and tilt are driven (excitation.kind = "pedestal").
-EXCITATION_HELD = tuple(j for j in LAUNCHER_JOINTS if j not in ("pedestal_pitch", "pedestal_tilt"))
-OPERATING_POINT = "operating_point"
+from gyromj.parameters import Gyro
+from gyromj.rotations import mat_to_quat, quat_to_euler, rot_y, rot_z
+from gyromj.scenario import Scenario
 
 
 def sensor_slice(model: mujoco.MjModel, name: str) -> slice:
@@ -56,22 +40,6 @@ def sensor_slice(model: mujoco.MjModel, name: str) -> slice:
 def mjcf_dir() -> Path:
     """The folder of the bundled MJCF files."""
     return Path(str(resources.files("gyromj.mjcf")))
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def mat_to_quat(mat: np.ndarray) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.asarray(mat, dtype=float).reshape(9))
-    return quat
 
 
 @dataclass(frozen=True)
@@ -431,8 +399,6 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
 def set_platform_attitude(model: mujoco.MjModel, data: mujoco.MjData, angles: Iterable[float]) -> None:
     """Turn the platform's gimbals so that its inertial attitude (yaw, pitch, roll, z-y-x) is ``angles``
     whatever the base's static pose: a few fixed-point steps, each joint taking its axis's remainder."""
-    from gyromj.signals import quat_to_euler
-
     yaw, pitch, roll = angles
     target = np.array([roll, pitch, yaw])  # quat_to_euler's order
     qadr = [model.joint(j).qposadr[0] for j in ("platform_roll", "platform_pitch", "platform_yaw")]

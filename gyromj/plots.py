@@ -8,6 +8,8 @@
 * ``platform_path.png``: the platform's (yaw, pitch) path against the reference (Fig. 19);
 * ``isolation.png``: the isolation ratio (platform over pedestal inertial rate), closed loop and with
   control off, 0.5-50 Hz, from the run's summary (when the run measured it).
+
+And the figures of ``gyromj compare`` (:func:`plot_compare`) and ``gyromj linearize --bode``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from gyromj.logread import read_series  # noqa: E402
 from gyromj.mcaplog import METADATA_SUMMARY  # noqa: E402
-from gyromj.model import CORRECTION_MOTORS  # noqa: E402
+from gyromj.names import CORRECTION_MOTORS  # noqa: E402
 
 TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"]
 MRAD = 1e3
@@ -177,3 +179,39 @@ def plot_disturbance_rejection(lin, gains, out_dir: Path) -> list[Path]:
         ax.grid(True, which="both", alpha=0.3)
         written.append(_save(fig, out_dir / f"rejection_{platform_joint}.png"))
     return written
+
+
+def plot_compare(trajectories, rms, names, out: Path, validity: float) -> list[Path]:
+    """gyromj compare's figures: each case's platform angles by model, and the error against amplitude."""
+    written = []
+    for (amplitude, loop), (t, runs) in trajectories.items():
+        fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for row, joint in enumerate(("platform_roll", "platform_pitch", "platform_yaw")):
+            i = names.index(joint)
+            for model, style in (("nonlinear", "-"), ("engine", "--"), ("paper", ":")):
+                ax[row].plot(t, 1e3 * runs[model][:, i], style, label=model)
+            ax[row].set_ylabel(f"{joint} [mrad]")
+        ax[0].legend(loc="upper right")
+        ax[-1].set_xlabel("t [s]")
+        ax[0].set_title(f"{loop.replace('_', ' ')}, platform released {amplitude:g} rad off")
+        path = out / f"trajectories-{loop}-{amplitude:g}.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for key, values in rms.items():
+        amps = sorted(float(a) for a in values)
+        kept = [a for a in amps if values[repr(a)] is not None]  # a diverged linear loop has no figure
+        if kept:
+            ax.loglog(kept, [max(values[repr(a)], 1e-12) for a in kept], "o-", label=key.replace("_", " "))
+    ax.axhline(validity, color="k", ls=":", lw=0.8, label=f"{100 * validity:g} %")
+    ax.set_xlabel("initial displacement [rad]")
+    ax.set_ylabel("rms difference / rms signal (angles)")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    path = out / "error_vs_amplitude.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [*written, path]

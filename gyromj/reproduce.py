@@ -190,9 +190,9 @@ def parameter_hash() -> str:
 
 
 def commit() -> str:
-    """The package's commit (gyromj.mcaplog.git_commit, as the logs record it), marked when the checkout has
+    """The package's commit (gyromj.outputs.git_commit, as the logs record it), marked when the checkout has
     uncommitted changes."""
-    from gyromj.mcaplog import git_commit
+    from gyromj.outputs import git_commit
 
     found = git_commit()
     status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,

@@ -20,11 +20,14 @@ valid; the model's masses are restored when the run ends (``close``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from gyromj.model import MISSILES, Scene
+from gyromj.model import Scene
+from gyromj.names import MISSILES
+from gyromj.summary import Part
 
 REMNANT = 1e-9  # mass fraction left in the model once a missile has gone
 
@@ -40,14 +43,45 @@ class Launch:
     thrust_impulse: float = 0.0  # thrust integrated while on the rail [N s]
     state: str = "latched"  # latched, on_rail, gone
 
-    def summary(self) -> dict:
+    def figures(self) -> LaunchFigures:
+        return LaunchFigures(
+            self.missile, self.release_time, self.state, self.exit_time, self.exit_speed, self.thrust_impulse
+        )
+
+
+@dataclass(frozen=True)
+class LaunchFigures:
+    """One missile's launch as the run measured it. release_time_s: scheduled release of the latch [s];
+    state: latched (not fired: the run ended first), on_rail (fired, still on the rail at the end) or
+    gone (left the rail); exit_time_s [s] and exit_speed_m_s (along the rail, relative to it [m/s]) once
+    gone, else None; thrust_impulse_n_s: thrust integrated while on the rail [N s]."""
+
+    missile: str
+    release_time_s: float
+    state: str
+    exit_time_s: float | None
+    exit_speed_m_s: float | None
+    thrust_impulse_n_s: float
+
+    def to_dict(self) -> dict[str, Any]:
         return {
             "missile": self.missile,
-            "release_time_s": self.release_time,
-            "exit_time_s": self.exit_time,
-            "exit_speed_m_s": self.exit_speed,
-            "thrust_impulse_n_s": self.thrust_impulse,
+            "release_time_s": self.release_time_s,
+            "state": self.state,
+            "exit_time_s": self.exit_time_s,
+            "exit_speed_m_s": self.exit_speed_m_s,
+            "thrust_impulse_n_s": self.thrust_impulse_n_s,
         }
+
+
+@dataclass(frozen=True)
+class SalvoFigures(Part):
+    """The salvo's launches, in firing order."""
+
+    launches: tuple[LaunchFigures, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"launches": [launch.to_dict() for launch in self.launches]}
 
 
 class Salvo:
@@ -81,7 +115,7 @@ class Salvo:
             return ms.thrust * since_release / ms.thrust_rise_time
         return ms.thrust
 
-    def __call__(self, d: mujoco.MjData) -> None:
+    def before_step(self, d: mujoco.MjData) -> None:
         m, ms = self.model, self.ms
         for launch in self.launches:
             name = launch.missile
@@ -143,10 +177,10 @@ class Salvo:
         m.eq_data[self.latch[name], 0] = d.qpos[self.qadr[name]]
         d.eq_active[self.latch[name]] = 1
 
-    def close(self) -> None:
+    def end(self) -> None:
         """Restore the model (masses, friction, latch positions) for the next run of this scene."""
         for key, value in self.saved.items():
             getattr(self.model, key)[:] = value
 
-    def summary(self) -> dict:
-        return {"launches": [launch.summary() for launch in self.launches]}
+    def summary(self) -> SalvoFigures:
+        return SalvoFigures(tuple(launch.figures() for launch in self.launches))

@@ -16,6 +16,8 @@ from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from gyromj.errors import ConfigError
+from gyromj.names import DEFAULT_SCENARIO
 from gyromj.parameters import (
     Control,
     Excitation,
@@ -31,12 +33,6 @@ from gyromj.parameters import (
     Vehicle,
     q,
 )
-
-DEFAULT_SCENARIO = "battlefield"
-
-
-class ConfigError(ValueError):
-    """Bad input: the message names the field, the rule and the value received."""
 
 
 class Scenario(Section):

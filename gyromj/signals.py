@@ -16,7 +16,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gyromj.model import (
+from gyromj.model import Scene, sensor_slice
+from gyromj.names import (
     CORNERS,
     CORRECTION_MOTORS,
     GYRO_GIMBALS,
@@ -24,19 +25,8 @@ from gyromj.model import (
     MISSILES,
     PLATFORM_JOINTS,
     SPIN_JOINTS,
-    Scene,
-    sensor_slice,
 )
-
-
-def quat_to_euler(quat: np.ndarray) -> np.ndarray:
-    """(n, 4) unit quaternions [w, x, y, z] -> (n, 3) [roll, pitch, yaw], z-y-x order, rad."""
-    w, x, y, z = np.asarray(quat, dtype=float).T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=1)
-
+from gyromj.rotations import quat_to_euler
 
 D = None  # a double field in the trees below
 

@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
@@ -22,7 +24,8 @@ import numpy as np
 from scipy import signal
 
 from gyromj.model import Scene, sensor_slice
-from gyromj.signals import quat_to_euler
+from gyromj.rotations import quat_to_euler
+from gyromj.summary import Part
 
 # The paper's standard deviations of the launcher's angular accelerations [rad/s^2] (§3, Figs. 6-7), in
 # LauncherVibration.KEYS order: the calibration's targets.
@@ -51,7 +54,7 @@ class Blocked:
         self.rows = np.empty((BLOCK, self.width))
         self.filled = 0
 
-    def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
+    def before_step(self, d: mujoco.MjData) -> None:
         self.gather(d, self.rows[self.filled])
         self.filled += 1
         if self.filled == BLOCK:
@@ -124,12 +127,56 @@ class LauncherVibration(Blocked):
             self.samples += int(inside.sum())
             self.last = float(t[inside][-1])
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> LauncherFigures:
         self.flush()
-        n = max(self.samples, 1)
+        window = (float(self.window[0]), float(self.last))  # as far as the run got
+        if self.samples < 2:
+            reason = (
+                f"no samples in the window [{self.window[0]:g}, {self.window[1]:g}] s of the salvo before the run ended"
+                if self.samples == 0
+                else "one sample in the window"
+            )
+            return LauncherFigures(sigma=dict.fromkeys(self.KEYS), window_s=window, reason=reason)
+        n = self.samples
         std = np.sqrt(np.maximum(self.sum_sq / n - (self.sum / n) ** 2, 0.0))
-        out: dict[str, Any] = {f"sigma_accel_{k}_rad_s2": float(v) for k, v in zip(self.KEYS, std)}
-        out["launcher_window_s"] = [float(self.window[0]), float(self.last)]  # as far as the run got
+        return LauncherFigures(sigma={k: float(v) for k, v in zip(self.KEYS, std)}, window_s=window)
+
+
+@dataclass(frozen=True)
+class LauncherFigures(Part):
+    """Standard deviations of the launcher's filtered inertial angular accelerations [rad/s^2], body axes
+    (pitch about y, tilt about x), over window_s [s]; None where the window held no samples (reason).
+
+    From a study over seeds (gyromj.study): sigma is the mean over the seeds, spread the sample standard
+    deviation over them (None for one seed: no spread is measured), per_seed each seed's figures."""
+
+    sigma: Mapping[str, float | None]
+    window_s: tuple[float, float]
+    reason: str | None = None
+    spread: Mapping[str, float | None] | None = None
+    per_seed: Mapping[str, Mapping[str, float | None]] | None = None
+
+    @staticmethod
+    def key(name: str) -> str:
+        return f"sigma_accel_{name}_rad_s2"
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {self.key(k): v for k, v in self.sigma.items()}
+        out["launcher_window_s"] = list(self.window_s)
+        if self.spread is not None:
+            out.update({f"{self.key(k)}_spread": v for k, v in self.spread.items()})
+        if self.per_seed is not None:
+            out["launcher_per_seed"] = {
+                seed: {self.key(k): v for k, v in figures.items()} for seed, figures in self.per_seed.items()
+            }
+        return out
+
+    @property
+    def unmeasured(self) -> Mapping[str, str]:
+        out = {self.key(k): self.reason for k, v in self.sigma.items() if v is None and self.reason}
+        if self.spread is not None:
+            out.update({f"{self.key(k)}_spread": "one seed: no spread over seeds" for k, v in self.spread.items()
+                        if v is None})  # fmt: skip
         return out
 
 
@@ -178,7 +225,7 @@ class Stabilisation(Blocked):
     # two sites' rotation matrices
     width = 4 + 4 + 3 + 3 + 3 + 9 + 9
 
-    def __init__(self, scene: Scene, start: mujoco.MjData):
+    def __init__(self, scene: Scene):
         super().__init__()
         s = scene.scenario
         m = scene.model
@@ -188,8 +235,8 @@ class Stabilisation(Blocked):
         self.sensor_index = np.concatenate([np.arange(x.start, x.stop) for x in sensors])
         self.gyro_index = np.concatenate([np.arange(x.start, x.stop) for x in gyros])
         self.sites = np.array([m.site("platform_imu").id, m.site("pedestal_imu").id])
-        pedestal_quat = start.sensordata[sensors[1]]
-        self.pedestal_start = quat_to_euler(pedestal_quat[None, :])[0, :2]
+        self.pedestal_quat = sensors[1]
+        self.pedestal_start = np.zeros(2)
         fs = 1.0 / s.sim.ctrl_dt
         segment = int(round(s.study.welch_segment * fs))
         self.welch = StreamingWelch(segment, 6, fs)
@@ -197,6 +244,10 @@ class Stabilisation(Blocked):
         self.error_sq_sum = 0.0
         self.error_peak = 0.0
         self.pedestal_sq_sum = 0.0
+
+    def start(self, scene: Scene, data: mujoco.MjData) -> None:
+        """The pedestal's attitude at the operating point: its angles are reported from it."""
+        self.pedestal_start = quat_to_euler(data.sensordata[self.pedestal_quat][None, :])[0, :2]
 
     def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
         sd = d.sensordata
@@ -232,18 +283,69 @@ class Stabilisation(Blocked):
         platform, pedestal = psd[keep, :3].sum(axis=1), psd[keep, 3:].sum(axis=1)
         return f[keep], 10.0 * np.log10(np.maximum(platform, 1e-300) / np.maximum(pedestal, 1e-300))
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> StabilisationFigures:
         self.flush()
         n = max(self.periods, 1)
         f, db = self.isolation_curve()
-        points = None
+        points, reason = None, None
         if f.size:
             points = {str(k): float(np.interp(k, f, db)) for k in ISOLATION_FREQUENCIES}
-        return {
-            "platform_rms_error_rad": float(np.sqrt(self.error_sq_sum / n)),
-            "platform_peak_error_rad": float(self.error_peak),
-            "pedestal_rms_angle_rad": float(np.sqrt(self.pedestal_sq_sum / n)),
-            "isolation_db": points,
-            "isolation_welch_averages": int(self.welch.count),
-            "isolation_curve_db": {"frequency_hz": f.tolist(), "isolation_db": db.tolist()},
+        elif self.welch.count < 8:
+            reason = f"{self.welch.count} Welch segments, fewer than the 8 an isolation estimate needs (run too short)"
+        else:
+            reason = "the pedestal held still: no base motion to isolate from"
+        return StabilisationFigures(
+            platform_rms_error_rad=float(np.sqrt(self.error_sq_sum / n)),
+            platform_peak_error_rad=float(self.error_peak),
+            pedestal_rms_angle_rad=float(np.sqrt(self.pedestal_sq_sum / n)),
+            isolation_db=points,
+            isolation_reason=reason,
+            welch_averages=int(self.welch.count),
+            curve_frequency_hz=tuple(f.tolist()),
+            curve_db=tuple(db.tolist()),
+        )
+
+
+@dataclass(frozen=True)
+class StabilisationFigures(Part):
+    """The platform's inertial attitude error [rad] (rms and peak of the norm of its roll, pitch, yaw
+    error, world frame), the pedestal's rms inertial angle [rad] (roll and pitch from the operating
+    point), and the isolation ratio [dB] (platform over pedestal inertial rate spectra, world axes) at
+    ISOLATION_FREQUENCIES and as a curve up to 50 Hz. control_off: the same figures of the control-off
+    companion run (gyromj.study), when it ran."""
+
+    platform_rms_error_rad: float
+    platform_peak_error_rad: float
+    pedestal_rms_angle_rad: float
+    isolation_db: Mapping[str, float] | None
+    welch_averages: int
+    curve_frequency_hz: tuple[float, ...] = ()
+    curve_db: tuple[float, ...] = ()
+    isolation_reason: str | None = None
+    control_off: StabilisationFigures | None = field(default=None)
+
+    def to_dict(self) -> dict[str, Any]:
+        curve: dict[str, Any] = {"frequency_hz": list(self.curve_frequency_hz), "isolation_db": list(self.curve_db)}
+        out: dict[str, Any] = {
+            "platform_rms_error_rad": self.platform_rms_error_rad,
+            "platform_peak_error_rad": self.platform_peak_error_rad,
+            "pedestal_rms_angle_rad": self.pedestal_rms_angle_rad,
+            "isolation_db": dict(self.isolation_db) if self.isolation_db is not None else None,
+            "isolation_welch_averages": self.welch_averages,
+            "isolation_curve_db": curve,
         }
+        if self.control_off is not None:
+            off = self.control_off
+            out["isolation_db_control_off"] = dict(off.isolation_db) if off.isolation_db is not None else None
+            out["platform_rms_error_rad_control_off"] = off.platform_rms_error_rad
+            curve["control_off_db"] = list(off.curve_db)
+        return out
+
+    @property
+    def unmeasured(self) -> Mapping[str, str]:
+        out = {}
+        if self.isolation_db is None and self.isolation_reason:
+            out["isolation_db"] = self.isolation_reason
+        if self.control_off is not None and self.control_off.isolation_db is None and self.control_off.isolation_reason:
+            out["isolation_db_control_off"] = self.control_off.isolation_reason
+        return out

@@ -1,26 +1,62 @@
-"""Companion runs: the extra seeds and the control-off baseline behind a run's statistics.
+"""A scenario's study: its run together with the companion runs behind its statistics, and its logs.
 
-A scenario's ``[study]`` asks for them: ``seeds = 5`` runs seeds seed .. seed+4 and reports the
+A scenario's ``[study]`` asks for companions: ``seeds = 5`` runs seeds seed .. seed+4 and reports the
 launcher's figures as their mean and spread (the sample standard deviation over the seeds);
 ``control_off_baseline = true`` runs the same seed with control.mode = none and reports its isolation
-beside the closed loop's. The companions run in worker processes (spawned, one per core) while the
-primary run goes on in the calling process (gyromj.executor's local workers); each writes its own MCAP
-log beside the primary's.
+beside the closed loop's. The companions run in supervised worker processes (gyromj.executor; they die
+with this process and stop when it is asked to stop) while the primary run goes on in the calling
+process; each writes its own MCAP log beside the primary's.
+
+:func:`run_study` is what ``gyromj run`` runs, and returns the summary it prints.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gyromj.executor import LocalExecutor
+from gyromj.outputs import check_output_path, companion_log_path
 from gyromj.scenario import Scenario, validate
-from gyromj.statistics import LauncherVibration
+from gyromj.summary import LogRecord, Part, RunSummary
 
 CONTROL_OFF = "control-off"
+# How long a companion may take to close its log once asked to stop, before it is ended [s].
+STOP_GRACE_S = 1.0
+
+
+@dataclass(frozen=True)
+class CompanionRecord:
+    """One companion run: its seed, its log and its state, or the error that ended it."""
+
+    label: str
+    seed: int
+    log: LogRecord | None
+    error: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "seed": self.seed,
+            "log": self.log.path if self.log else None,
+            "log_state": self.log.state if self.log else None,
+            "error": self.error,
+        }
+
+
+@dataclass(frozen=True)
+class CompanionFigures(Part):
+    """The companion runs of a study, by label."""
+
+    runs: tuple[CompanionRecord, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"companion_runs": {r.label: r.to_dict() for r in self.runs}}
 
 
 def companions(s: Scenario) -> dict[str, Scenario]:
@@ -33,84 +69,246 @@ def companions(s: Scenario) -> dict[str, Scenario]:
     return out
 
 
-def companion_log_path(primary: Path, label: str) -> Path:
-    return primary.with_name(f"{primary.stem}.{label}{primary.suffix}")
-
-
-def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> dict[str, Any]:
+def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> RunSummary:
     """Validate a dumped scenario, run it (logged to log_path when given) and return its summary: the
-    unit of work that companion runs and sweeps send to worker processes."""
-    from gyromj.mcaplog import McapLog
+    unit of work that companion runs and sweeps send to worker processes. It stops early, its log
+    closed, when the parent asks (gyromj.supervise)."""
+    from gyromj.assembly import run
+    from gyromj.errors import Interrupted, PhysicsError
+    from gyromj.mcaplog import LogOptions, McapLog
     from gyromj.model import build
-    from gyromj.simulate import run
+    from gyromj.supervise import stop_requested
 
     s = validate(raw)
     scene = build(s)
-    log = McapLog(scene, Path(log_path), scenario_source=source, force=force) if log_path else None
+    if stop_requested():
+        raise Interrupted("stopped before its run began: nothing was written")
+    log = McapLog(scene, LogOptions(Path(log_path), source, force=force)) if log_path else None
     try:
-        result = run(s, scene=scene, observers=[log] if log else [])
-    except BaseException as exc:
+        summary = run(s, scene=scene, observers=[log] if log else [], stop=stop_requested).summary
+    except PhysicsError as exc:
         if log is not None:
-            log.close({"diverged": str(exc)})
+            log.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
         raise
+    except BaseException:
+        if log is not None:
+            log.close(None, state="failed")
+        raise
+    if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step
+        if log is not None:
+            log.abort()
+        raise Interrupted("stopped before its run began: nothing was written")
     if log is not None:
-        result.summary["log"] = log_path
-        log.close(result.summary)
-    return result.summary
+        state = "interrupted" if summary.interrupted else "complete"
+        summary = summary.with_log(LogRecord(log_path, state))
+        log.close(summary.to_dict(), state=state)
+    return summary
+
+
+def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bool):
+    """run_logged in a worker, its failure returned rather than raised: (summary, error, log)."""
+    from gyromj.errors import Interrupted, PhysicsError
+
+    try:
+        summary = run_logged(raw, log_path, source, force)
+        return summary, None, summary.log
+    except PhysicsError as exc:
+        return None, f"PhysicsError: {exc}", LogRecord(log_path, "diverged") if log_path else None
+    except Interrupted as exc:
+        return None, str(exc), None
+    except Exception as exc:  # one failed companion does not lose the others
+        return None, f"{type(exc).__name__}: {exc}", LogRecord(log_path, "failed") if log_path else None
 
 
 class Companions:
-    """Starts the companion runs on local worker processes and gathers their summaries."""
+    """Starts the companion runs on supervised local worker processes and gathers their outcomes."""
 
     def __init__(self, s: Scenario, primary_log: Path | None, source: str, force: bool = False):
+        from gyromj.executor import LocalExecutor
+
         self.runs = companions(s)
+        self.paths = {label: companion_log_path(primary_log, label) if primary_log else None for label in self.runs}
         self.futures: dict[str, Any] = {}
-        self.executor: LocalExecutor | None = None
+        self.executor = None
         if not self.runs:
             return
         self.executor = LocalExecutor(min(len(self.runs), os.cpu_count() or 1))
         for label, c in self.runs.items():
-            path = str(companion_log_path(primary_log, label)) if primary_log is not None else None
+            path = self.paths[label]
             raw = c.model_copy(update={"sim": c.sim.model_copy(update={"progress": False})}).model_dump(by_alias=True)
             text = source + f"\n# companion run {label}: seed {c.seed}, control.mode {c.control.mode}\n"
-            self.futures[label] = self.executor.submit(run_logged, raw, path, text, force)
+            self.futures[label] = self.executor.submit(_companion, raw, str(path) if path else None, text, force)
 
     def cancel(self) -> None:
+        """End the companions at once (their logs are left as a crash leaves them)."""
         if self.executor is not None:
             self.executor.close(cancel=True)
 
-    def gather(self) -> dict[str, dict[str, Any]]:
-        """Each companion's summary, or {"error": ...} for one that failed."""
-        results: dict[str, dict[str, Any]] = {}
+    def gather(self, stop: Callable[[], bool] | None = None, stopping: bool = False) -> dict[str, tuple]:
+        """Each companion's (summary, error, log). stopping, or stop() turning True while they run: ask
+        them to stop early (they close their logs), and end any still running STOP_GRACE_S later."""
+        if self.executor is None:
+            return {}
+        deadline = None
+        while not all(f.done() for f in self.futures.values()):
+            if deadline is None and (stopping or (stop is not None and stop())):
+                self.executor.request_stop()
+                deadline = time.monotonic() + STOP_GRACE_S
+            if deadline is not None and time.monotonic() > deadline:
+                break
+            time.sleep(0.02)
+        results = {}
         for label, future in self.futures.items():
-            try:
+            path = self.paths[label]
+            if future.done() and not future.cancelled() and future.exception() is None:
                 results[label] = future.result()
-            except Exception as exc:  # one failed companion does not lose the others
-                results[label] = {"error": f"{type(exc).__name__}: {exc}"}
-        if self.executor is not None:
-            self.executor.close()
+            else:
+                failed = LogRecord(str(path), "failed") if path else None
+                error = f"worker failed: {future.exception()}" if future.done() else "ended: it did not stop in time"
+                results[label] = (None, error, failed)
+        self.executor.close(cancel=not all(f.done() for f in self.futures.values()))
         return results
 
 
-def merge(s: Scenario, primary: dict[str, Any], results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def merge(s: Scenario, primary: RunSummary, results: Mapping[str, tuple]) -> RunSummary:
     """The primary summary with the companions' figures folded in (see the module's docstring)."""
-    out = dict(primary)
-    out["companion_runs"] = {
-        label: {"seed": r.get("seed"), "log": r.get("log"), "error": r.get("error")} for label, r in results.items()
-    }
-    keys = [f"sigma_accel_{k}_rad_s2" for k in LauncherVibration.KEYS]
-    if keys[0] in primary:
-        runs = [primary] + [r for label, r in results.items() if label != CONTROL_OFF and "error" not in r]
-        out["launcher_per_seed"] = {str(r["seed"]): {key: r[key] for key in keys} for r in runs}
-        for key in keys:
-            values = np.array([r[key] for r in runs])
-            out[key] = float(values.mean())
-            out[f"{key}_spread"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
-    off = results.get(CONTROL_OFF)
-    if off is not None and "error" not in off:
-        out["isolation_db_control_off"] = off["isolation_db"]
-        out["platform_rms_error_rad_control_off"] = off["platform_rms_error_rad"]
-        curve = dict(out.get("isolation_curve_db") or {})
-        curve["control_off_db"] = off["isolation_curve_db"]["isolation_db"]
-        out["isolation_curve_db"] = curve
+    from gyromj.statistics import LauncherFigures, StabilisationFigures
+
+    seeds = {label: c.seed for label, c in companions(s).items()}
+    records = tuple(CompanionRecord(label, seeds[label], log, error) for label, (_, error, log) in results.items())
+    out = primary.with_part(CompanionFigures(records))
+    launcher = primary.part(LauncherFigures)
+    if launcher is not None:
+        runs = [primary] + [r for label, (r, _, _) in results.items() if label != CONTROL_OFF and r is not None]
+        figures = [r.part(LauncherFigures) for r in runs]
+        per_seed = {str(r.seed): dict(f.sigma) for r, f in zip(runs, figures)}
+        mean: dict[str, float | None] = {}
+        spread: dict[str, float | None] = {}
+        for key in launcher.sigma:
+            values = [f.sigma[key] for f in figures]
+            measured = all(v is not None for v in values)
+            mean[key] = float(np.mean(values)) if measured else None
+            spread[key] = float(np.std(values, ddof=1)) if measured and len(values) > 1 else None
+        out = out.with_part(dataclasses.replace(launcher, sigma=mean, spread=spread, per_seed=per_seed))
+    off_summary = results.get(CONTROL_OFF, (None,))[0]
+    stabilisation = primary.part(StabilisationFigures)
+    if off_summary is not None and stabilisation is not None:
+        off = off_summary.part(StabilisationFigures)
+        out = out.with_part(dataclasses.replace(stabilisation, control_off=off))
     return out
+
+
+def _remove_unstarted(paths: list[Path], existing: set[Path]) -> None:
+    """Remove the logs that companions ended during start-up began: new files that hold no simulated
+    time (a companion stopped in time removes its own)."""
+    from gyromj.logread import LogReadError, scan
+
+    for path in paths:
+        for candidate in (path.with_name(path.name + ".partial"), path):
+            if not candidate.exists() or (candidate == path and path in existing):
+                continue
+            try:
+                empty = scan(candidate).duration_s == 0.0
+            except (LogReadError, OSError, ValueError):
+                empty = True
+            if empty:
+                candidate.unlink(missing_ok=True)
+
+
+def run_study(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    log=None,
+    record_pedestal: Path | None = None,
+    stop: Callable[[], bool] | None = None,
+    announce: Callable[[str], None] | None = None,
+) -> RunSummary:
+    """Run a scenario with its companion runs and return the summary ``gyromj run`` prints (its
+    ``to_dict()`` is the ``--summary-json`` content).
+
+    duration: overrides scenario.duration [s] (companions too); log: a gyromj.mcaplog.LogOptions for the
+    primary's log (companions log beside it), None: no logs; record_pedestal: also record the pedestal's
+    motion to this .npz file; stop(): polled once per control period, True ends every run early with its
+    log closed; announce(text): told what starts (the command line prints it).
+    Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
+    """
+    from gyromj.assembly import assemble
+    from gyromj.errors import Interrupted, PhysicsError
+    from gyromj.mcaplog import McapLog
+    from gyromj.model import build
+    from gyromj.simulate import loop
+
+    s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
+    companion_paths = []
+    if log is not None:  # every output checked before any work
+        check_output_path(Path(log.path), log.force)
+        companion_paths = [companion_log_path(Path(log.path), label) for label in companions(s)]
+        for path in companion_paths:
+            check_output_path(path, log.force)
+    existing = {p for p in companion_paths if p.exists()}
+
+    def starting() -> None:  # a stop asked for during start-up ends it there
+        if stop is not None and stop():
+            raise Interrupted("interrupted during start-up, before the run began: nothing was written")
+
+    primary_log = None
+    extra = None
+    recorder = None
+    try:
+        scene = build(s)
+        starting()
+        if log is not None:
+            primary_log = McapLog(scene, log)
+            if announce and log.live:
+                announce(f"serving live to Foxglove on ws://127.0.0.1:{log.live_port}")
+            starting()
+        extra = Companions(s, Path(log.path) if log else None, log.scenario_source if log else "",
+                           force=log.force if log else False)  # fmt: skip
+        if announce and extra.runs:
+            announce(f"companion runs in parallel: {', '.join(extra.runs)}")
+        starting()
+        observers: list[object] = [primary_log] if primary_log else []
+        if record_pedestal is not None:
+            from gyromj.excitation import PedestalRecorder
+
+            recorder = PedestalRecorder(scene, Path(record_pedestal))
+            observers.append(recorder)
+        data = scene.make_data()
+        summary = loop(scene, data, assemble(scene, observers=observers), s.duration, stop)
+    except PhysicsError as exc:
+        if extra is not None:
+            extra.cancel()
+        if primary_log is not None:
+            primary_log.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
+        raise
+    except BaseException:
+        if extra is not None:
+            extra.cancel()
+        if primary_log is not None:
+            if primary_log.count:
+                primary_log.close(None, state="failed")
+            else:
+                primary_log.abort()  # nothing simulated yet: leave no file
+        _remove_unstarted(companion_paths, existing)
+        raise
+    try:
+        results = extra.gather(stop, stopping=summary.interrupted)
+    except BaseException:
+        extra.cancel()
+        if primary_log is not None:
+            primary_log.close(summary.to_dict(), state="failed")
+        raise
+    if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step: no files
+        if primary_log is not None:
+            primary_log.abort()
+        _remove_unstarted(companion_paths, existing)
+        raise Interrupted("interrupted during start-up, before the run began: nothing was written")
+    summary = merge(s, summary, results)
+    if recorder is not None:
+        recorder.save()
+    if primary_log is not None:
+        state = "interrupted" if summary.interrupted else "complete"
+        summary = summary.with_log(LogRecord(str(primary_log.path), state))
+        primary_log.close(summary.to_dict(), state=state)
+    return summary

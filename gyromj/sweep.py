@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gyromj.scenario import ConfigError, Scenario, load
+from gyromj.errors import ConfigError
+from gyromj.scenario import Scenario, load
 
 RESULTS = "results.csv"
 FIRST_COLUMNS = ["run_id", "status", "seed", "wall_time_s", "error"]
@@ -116,7 +117,7 @@ def execute(raw: dict[str, Any], log_path: str | None) -> dict[str, Any]:
 
     start = time.perf_counter()
     try:
-        summary = run_logged(raw, log_path, json.dumps(raw), force=True)
+        summary = run_logged(raw, log_path, json.dumps(raw), force=True).to_dict()
         return {"status": "ok", "error": "", "wall_time_s": time.perf_counter() - start, "summary": flatten(summary)}
     except Exception as exc:  # recorded, and the sweep goes on
         return {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": time.perf_counter() - start}

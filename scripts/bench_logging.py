@@ -31,14 +31,14 @@ class TimedLog(McapLog):
     observer_s = 0.0
     writer_cpu_s = 0.0
 
-    def __call__(self, scene, d):
+    def before_step(self, d):
         start = time.perf_counter()
-        super().__call__(scene, d)
+        super().before_step(d)
         self.observer_s += time.perf_counter() - start
 
-    def close(self, summary=None):
+    def close(self, summary=None, state="complete"):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        super().close(summary)
+        super().close(summary, state)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the writer process, now reaped
         self.writer_cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
 

@@ -39,12 +39,13 @@ FAST = ["sim.progress=false", "sim.timestep=0.0005"]
 
 def figures_one(overrides: tuple[str, ...], seed: int) -> np.ndarray:
     from gyromj import scenario
-    from gyromj.model import GYRO_GIMBALS, PLATFORM_JOINTS, SPIN_JOINTS, build
-    from gyromj.simulate import run
+    from gyromj.assembly import run
+    from gyromj.model import build
+    from gyromj.names import GYRO_GIMBALS, PLATFORM_JOINTS, SPIN_JOINTS
 
     s = scenario.load("launcher-vibration", [*FAST, f"seed={seed}", *overrides])
     scene = build(s, lock=(*PLATFORM_JOINTS, *GYRO_GIMBALS, *SPIN_JOINTS))
-    summary = run(s, scene=scene).summary
+    summary = run(s, scene=scene).summary.to_dict()
     return np.array([summary[f"sigma_accel_{k}_rad_s2"] for k in PAPER])
 
 

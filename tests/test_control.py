@@ -10,13 +10,14 @@ from scipy.io import loadmat
 import gyromj
 from gyromj.cli import EXIT_BAD_INPUT, main
 from gyromj.controllers.feedback import PlatformController
-from gyromj.model import CORRECTION_MOTORS, build
+from gyromj.model import build
+from gyromj.names import CORRECTION_MOTORS
 
 from helpers import scenario
 
 
 def summary(name: str, *overrides: str) -> dict:
-    return gyromj.run(scenario(*overrides, name=name)).summary
+    return gyromj.run(scenario(*overrides, name=name)).summary.to_dict()
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +53,7 @@ def test_modes_switch_the_two_terms():
         scene = build(s.model_copy(update={"control": s.control.model_copy(update={"mode": mode})}))
         d = scene.make_data()
         if mode == "none":
-            assert gyromj.run(scene.scenario, scene=scene).summary.get("control_mode") is None
+            assert gyromj.run(scene.scenario, scene=scene).summary.to_dict().get("control_mode") is None
             continue
         controller = PlatformController(scene)
         controller(scene.model, d)
@@ -155,7 +156,7 @@ def test_recording_errors_name_the_field(tmp_path):
 def test_the_bundled_optimized_weights_beat_the_initial_ones_on_an_unseen_seed():
     from gyromj.controllers.feedback import load_weights, state_limits
     from gyromj.controllers.lqr import initial_weights
-    from gyromj.controllers.tune import evaluate
+    from gyromj.tuning import evaluate
 
     s = scenario("duration=2.0", name="release")  # the tuner's evaluation length; seed 0 trained
     scene = build(s.model_copy(update={"control": s.control.model_copy(update={"weights": "optimized"})}))

@@ -21,8 +21,9 @@ from scipy.spatial.transform import Rotation
 import gyromj
 from gyromj.cli import EXIT_BAD_INPUT, main
 from gyromj.logread import message_class, scan
-from gyromj.mcaplog import EPOCH_NS, FLUSH_EVERY_S, McapLog
-from gyromj.model import CORRECTION_MOTORS, build
+from gyromj.mcaplog import EPOCH_NS, FLUSH_EVERY_S, LogOptions, McapLog
+from gyromj.model import build
+from gyromj.names import CORRECTION_MOTORS
 
 from helpers import scenario
 
@@ -34,7 +35,7 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
     """A short logged run; returns the scene and, per control period, the raw state the log should hold."""
     s = scenario("duration=0.25", *overrides, name=name)
     scene = build(s)
-    log = McapLog(scene, path, scenario_source=f"# test\nname = '{name}'\n")
+    log = McapLog(scene, LogOptions(path, f"# test\nname = '{name}'\n"))
     m = scene.model
     states = []
 
@@ -54,7 +55,7 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
         )
 
     result = gyromj.run(s, scene=scene, observers=[log, record])
-    log.close(result.summary)
+    log.close(result.summary.to_dict())
     return scene, m, states
 
 
@@ -317,7 +318,7 @@ def test_live_serves_a_websocket_on_loopback(tmp_path):
         port = probe.getsockname()[1]
     s = scenario("duration=0.05")
     scene = build(s)
-    log = McapLog(scene, tmp_path / "live.mcap", scenario_source="", live=True, live_port=port)
+    log = McapLog(scene, LogOptions(tmp_path / "live.mcap", live=True, live_port=port))
     try:
         with socket.create_connection(("127.0.0.1", port), timeout=5) as conn:
             conn.sendall(

@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from gyromj.model import MISSILES, build
+from gyromj.model import build
+from gyromj.names import MISSILES
 
 from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
 from test_gyro_laws import zero_crossing_frequency

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
+from gyromj.components import RoadDriver
 from gyromj.parameters import iso8608_gd0
 from gyromj.road import RoadProfile, coherence, iso8608_psd
-from gyromj.simulate import RoadDriver
 
 from helpers import scenario
 

@@ -46,12 +46,15 @@ def test_summary_json_has_the_stable_keys(tmp_path, capsys):
     assert summary["scenario"] == "bump" and summary["seed"] == 7
     assert summary["sim_time_s"] == pytest.approx(0.2)
     printed = capsys.readouterr().out
-    assert "real time" in printed and "peak angles" in printed
+    assert "real time" in printed and "peak joint angles" in printed
+    table = (Path(__file__).resolve().parents[1] / "docs" / "summary.md").read_text()
+    undocumented = [key for key in summary if f"`{key}`" not in table]
+    assert undocumented == []  # every key of the JSON is in the documented table
 
 
 def test_the_bump_moves_the_launcher_and_a_flat_road_does_not():
-    bump = gyromj.run(scenario("duration=1.0", name="bump")).summary["peak_angle_rad"]
-    rest = gyromj.run(scenario("duration=1.0", "vehicle.speed=10.0", name="rest")).summary["peak_angle_rad"]
+    bump = gyromj.run(scenario("duration=1.0", name="bump")).summary.to_dict()["peak_angle_rad"]
+    rest = gyromj.run(scenario("duration=1.0", "vehicle.speed=10.0", name="rest")).summary.to_dict()["peak_angle_rad"]
     assert bump["vehicle_pitch"] > 1e-3  # a 5 cm bump over a 4 m wheelbase: about 10 mrad
     assert rest["vehicle_pitch"] < 1e-6  # starts at the static equilibrium, nothing to excite
 

@@ -8,8 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from gyromj.model import MISSILES, VEHICLE_JOINTS, build
-from gyromj.simulate import run
+from gyromj.assembly import run
+from gyromj.model import build
+from gyromj.names import MISSILES, VEHICLE_JOINTS
 
 from helpers import scenario
 
@@ -20,7 +21,7 @@ FAST = ["sim.integrator='implicit'", "sim.timestep=0.001", "sim.ctrl_dt=0.001", 
 def launch_once(*overrides: str) -> tuple[dict, object]:
     s = scenario("fixed_base=true", "missiles.launch_count=1", "missiles.first_launch=0.05", "duration=0.3", *overrides)
     result = run(s)
-    (launch,) = result.summary["launches"]
+    (launch,) = result.summary.to_dict()["launches"]
     return launch, s
 
 
@@ -88,7 +89,7 @@ def test_mount_load_drops_by_the_missile_weight_when_it_leaves():
             loads[body].append(vertical_mount_load(sc.model, d, body))
 
     result = run(s, scene=scene, observers=[observe])
-    (launch,) = result.summary["launches"]
+    (launch,) = result.summary.to_dict()["launches"]
     assert launch["exit_time_s"] is not None
     weight = s.missiles.mass * G
     for body in loads:
@@ -102,9 +103,9 @@ def test_model_is_restored_after_a_salvo():
     scene = build(s)
     mass = scene.model.body_mass.copy()
     result = run(s, scene=scene)
-    assert all(launch["exit_time_s"] is not None for launch in result.summary["launches"])
+    assert all(launch["exit_time_s"] is not None for launch in result.summary.to_dict()["launches"])
     assert np.array_equal(scene.model.body_mass, mass)
-    assert sorted(launch["missile"] for launch in result.summary["launches"]) == sorted(MISSILES)
+    assert sorted(launch["missile"] for launch in result.summary.to_dict()["launches"]) == sorted(MISSILES)
 
 
 @pytest.mark.parametrize(

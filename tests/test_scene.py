@@ -9,7 +9,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import gyromj
-from gyromj.model import MOUNT_SIGNS, build
+from gyromj.model import build
+from gyromj.names import MOUNT_SIGNS
 
 from helpers import dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
 
@@ -62,7 +63,7 @@ def test_random_admissible_controls_for_one_second_raise_no_warning(rng):
         data.ctrl[:] = rng.uniform(low, high)
 
     result = gyromj.run(s, scene=scene, controller=random_controls)
-    assert result.summary["sim_time_s"] == pytest.approx(1.0)
+    assert result.summary.to_dict()["sim_time_s"] == pytest.approx(1.0)
     assert [w.number for w in result.data.warning] == [0] * len(result.data.warning)
 
 

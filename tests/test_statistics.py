@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from gyromj.statistics import LauncherVibration, StreamingWelch
+from gyromj.statistics import LauncherFigures, LauncherVibration, StabilisationFigures, StreamingWelch
 from gyromj.study import CONTROL_OFF, companions, merge
+from gyromj.summary import RunSummary
 
 from helpers import scenario
 
@@ -34,8 +35,8 @@ def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
         "missiles.launch_interval=0.3", "duration=3.5", "sim.integrator='implicit'", "sim.timestep=0.001",
         "sim.progress=false", name="rest",
     )  # fmt: skip
+    from gyromj.assembly import run
     from gyromj.model import build
-    from gyromj.simulate import run
 
     scene = build(s)
     rows = []
@@ -45,9 +46,13 @@ def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
     filtered = signal.sosfilt(signal.butter(4, 100.0, fs=1000.0, output="sos"), acc, axis=0)
     start, end = 1.2 - 1.0, 1.5 + 2.0
     inside = (t[1:] >= start - 1e-9) & (t[1:] <= end + 1e-9)
-    assert result.summary["sigma_accel_pedestal_pitch_rad_s2"] == pytest.approx(filtered[inside, 1].std(), rel=1e-9)
-    assert result.summary["sigma_accel_pedestal_tilt_rad_s2"] == pytest.approx(filtered[inside, 0].std(), rel=1e-9)
-    assert result.summary["launcher_window_s"] == pytest.approx([start, min(end, t[-1])])
+    assert result.summary.to_dict()["sigma_accel_pedestal_pitch_rad_s2"] == pytest.approx(
+        filtered[inside, 1].std(), rel=1e-9
+    )
+    assert result.summary.to_dict()["sigma_accel_pedestal_tilt_rad_s2"] == pytest.approx(
+        filtered[inside, 0].std(), rel=1e-9
+    )
+    assert result.summary.to_dict()["launcher_window_s"] == pytest.approx([start, min(end, t[-1])])
 
 
 def test_companions_and_merge():
@@ -59,19 +64,24 @@ def test_companions_and_merge():
     keys = [f"sigma_accel_{k}_rad_s2" for k in LauncherVibration.KEYS]
 
     def fake(seed, value):
-        curve = {"frequency_hz": [1.0], "isolation_db": [value]}
-        figures = {"isolation_db": {"1": value}, "platform_rms_error_rad": value, "isolation_curve_db": curve}
-        return {"seed": seed, **{k: value for k in keys}, **figures}
+        stabilisation = StabilisationFigures(value, value, 0.0, {"1": value}, 8, (1.0,), (value,))
+        launcher = LauncherFigures(sigma=dict.fromkeys(LauncherVibration.KEYS, value), window_s=(0.0, 1.0))
+        return RunSummary("t", seed, 1.0, 1.0, 1.0, 10, False, parts=(stabilisation, launcher))
 
-    merged = merge(s, fake(4, 1.0), {"seed5": fake(5, 2.0), "seed6": fake(6, 3.0), CONTROL_OFF: fake(4, -5.0)})
+    def ok(seed, value):
+        return (fake(seed, value), None, None)
+
+    merged = merge(s, fake(4, 1.0), {"seed5": ok(5, 2.0), "seed6": ok(6, 3.0), CONTROL_OFF: ok(4, -5.0)}).to_dict()
     assert merged[keys[0]] == pytest.approx(2.0)
     assert merged[f"{keys[0]}_spread"] == pytest.approx(1.0)  # sample standard deviation over the seeds
     assert list(merged["launcher_per_seed"]) == ["4", "5", "6"]
     assert merged["isolation_db_control_off"] == {"1": -5.0}
     assert merged["isolation_curve_db"]["control_off_db"] == [-5.0]
-    failed = merge(s, fake(4, 1.0), {"seed5": {"error": "PhysicsError: boom"}})
+    failed = merge(s, fake(4, 1.0), {"seed5": (None, "PhysicsError: boom", None)}).to_dict()
     assert failed["companion_runs"]["seed5"]["error"] == "PhysicsError: boom"
-    assert failed[f"{keys[0]}_spread"] == 0.0
+    # one seed left: no spread is measured, and the summary says why
+    assert failed[f"{keys[0]}_spread"] is None
+    assert failed["unmeasured"][f"{keys[0]}_spread"] == "one seed: no spread over seeds"
 
 
 def test_no_companions_without_a_study():

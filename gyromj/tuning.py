@@ -1,5 +1,7 @@
 """``gyromj tune``: LQR weights "matched experimentally" (paper §5), by a search on simulated runs.
 
+(A study, not a controller: it runs the scene; the weights it writes are read by controllers.feedback.)
+
 The search starts at the paper's initial weights (5.7) and scales six groups of them (gyro angles,
 gyro rates, platform angles, platform rates, platform motors, gyro torquers) by factors 10^p, p found by
 Nelder-Mead (scipy). The cost of a candidate, summed over the training seeds:
@@ -20,11 +22,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
+from gyromj.assembly import run
 from gyromj.controllers.feedback import PlatformController, state_limits
 from gyromj.controllers.lqr import DesignError, initial_weights
 from gyromj.model import build
 from gyromj.scenario import Scenario
-from gyromj.simulate import run
 
 GROUPS = ("gyro_angle", "gyro_rate", "platform_angle", "platform_rate", "platform_motor", "gyro_torquer")
 PENALTY = 100.0
@@ -61,7 +63,7 @@ class Trial:
     cost: float
     itae: float
     excess: float
-    settling_time_s: float
+    settling_time_s: float | None  # None: no initial displacement to settle from
 
 
 @dataclass
@@ -86,9 +88,10 @@ def evaluate(scenario: Scenario, q: np.ndarray, r: np.ndarray, seed: int) -> Tri
         controller = PlatformController(scene, weights=(q, r))
     except DesignError:
         return Trial(UNSTABLE_COST, math.inf, math.inf, math.inf)
-    summary = run(s, scene=scene, controller=controller).summary
+    run(s, scene=scene, controller=controller)
+    figures = controller.summary()
     cost = controller.itae + PENALTY * controller.excess
-    return Trial(cost, controller.itae, controller.excess, summary["settling_time_s"])
+    return Trial(cost, controller.itae, controller.excess, figures.settling_time_s)
 
 
 def tune(

@@ -1,0 +1,81 @@
+"""The composition root: the one place that turns a scenario into the components of its run.
+
+``assemble`` decides which components a scenario's run has and in which order (see
+:mod:`gyromj.components` for the protocol); ``run`` builds the scene, assembles and runs it. Adding a
+component touches this module and the component, nothing else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import mujoco
+
+from gyromj.components import CallableController, CallableObserver, Peaks, Progress, RoadDriver
+from gyromj.model import Scene, build
+from gyromj.scenario import Scenario
+from gyromj.simulate import RunResult, loop
+
+Controller = Callable[[mujoco.MjModel, mujoco.MjData], None]
+Observer = Callable[[Scene, mujoco.MjData], None]
+
+
+def assemble(
+    scene: Scene,
+    *,
+    duration: float | None = None,
+    controller: object | None = None,
+    observers: Sequence[object] = (),
+) -> list[object]:
+    """The run's components in calling order: road, salvo, excitation, controller, statistics, the
+    given observers (loggers, recorders), then after each step the peaks and the progress line.
+
+    controller: a component, or a function controller(m, d) setting d.ctrl; None: the scenario's
+    platform controller when control.mode is not none. observers: components, or functions
+    observe(scene, d) called once per control period before the step."""
+    from gyromj.salvo import Salvo
+    from gyromj.statistics import LauncherVibration, Stabilisation
+
+    s = scene.scenario
+    parts: list[object] = [RoadDriver(scene)]
+    if s.missiles.launch_count:
+        parts.append(Salvo(scene))
+    if s.excitation.kind == "pedestal":
+        from gyromj.excitation import PedestalExcitation
+
+        parts.append(PedestalExcitation(scene))
+    if controller is None and s.control.mode != "none":
+        from gyromj.controllers.feedback import PlatformController
+
+        controller = PlatformController(scene)
+    if controller is not None:
+        parts.append(controller if hasattr(controller, "before_step") else CallableController(controller, scene.model))
+    parts.append(Stabilisation(scene))
+    if not s.fixed_base and LauncherVibration.measurable(s):
+        parts.append(LauncherVibration(scene))
+    parts += [o if hasattr(o, "before_step") else CallableObserver(o, scene) for o in observers]
+    parts.append(Peaks(scene))
+    if s.sim.progress:
+        parts.append(Progress(s.duration if duration is None else duration))
+    return parts
+
+
+def run(
+    scenario: Scenario,
+    *,
+    scene: Scene | None = None,
+    controller: object | None = None,
+    observers: Sequence[object] = (),
+    duration: float | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> RunResult:
+    """Run a scenario headless (no companions, no log unless an observer writes one) and return its
+    summary and final state. See :func:`assemble` for controller and observers; duration overrides
+    scenario.duration [s]; stop(): polled once per control period, True ends the run early.
+    Raises PhysicsError if the physics diverges."""
+    scene = scene or build(scenario)
+    data = scene.make_data()
+    duration = scenario.duration if duration is None else duration
+    components = assemble(scene, duration=duration, controller=controller, observers=observers)
+    summary = loop(scene, data, components, duration, stop)
+    return RunResult(summary=summary, scene=scene, data=data)

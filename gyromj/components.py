@@ -1,0 +1,149 @@
+"""The run components' protocol, and the small components every run has (road, peaks, progress).
+
+A run is a list of components (put together by :func:`gyromj.assembly.assemble`); the run loop
+(:func:`gyromj.simulate.loop`) knows nothing else of them. Each component may define any of:
+
+* ``start(scene, data)``: once, at the operating point, before the first control period;
+* ``before_step(data)``: every control period, after ``mj_forward`` and before the physics steps
+  (in the list's order: the road moves, the salvo and the excitation apply their forces, the
+  controller sets ``d.ctrl``, then the statistics and the loggers read the period's state);
+* ``after_step(data)``: every control period, after the physics steps;
+* ``summary() -> Part | None``: its figures, once the run has ended;
+* ``end()``: always, also when the run fails: give back what it borrowed (the salvo restores the
+  model's masses). Files are closed by whoever opened them, once the whole summary is known.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from gyromj.model import Scene
+from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS
+from gyromj.road import RoadProfile
+from gyromj.summary import Part, PeakFigures
+
+
+class Component(Protocol):
+    """What the run loop may call. A component defines the methods it needs; the loop calls only those
+    (see the module's docstring)."""
+
+    def start(self, scene: Scene, data: mujoco.MjData) -> None: ...
+
+    def before_step(self, data: mujoco.MjData) -> None: ...
+
+    def after_step(self, data: mujoco.MjData) -> None: ...
+
+    def summary(self) -> Part | None: ...
+
+    def end(self) -> None: ...
+
+
+class RoadDriver:
+    """Moves the four road followers under their wheels at the road height for distance V_p t."""
+
+    def __init__(self, scene: Scene):
+        m, s = scene.model, scene.scenario
+        self.mocap = np.array([m.body(f"road_{c}").mocapid[0] for c in CORNERS])
+        self.wheels = np.array([m.body(f"wheel_{c}").id for c in CORNERS])
+        self.side = np.array([1.0 if c[1] == "l" else -1.0 for c in CORNERS])
+        self.speed = s.vehicle.speed
+        self.profile = RoadProfile.of(s)
+        self.flat = s.road.profile == "flat"
+
+    def heights(self, data: mujoco.MjData) -> np.ndarray:
+        """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
+        x = data.xpos[self.wheels, 0]
+        return self.profile.height(self.speed * data.time + x, self.side)
+
+    def before_step(self, data: mujoco.MjData) -> None:
+        pos = data.xpos[self.wheels]  # keep each tyre spring vertical under its wheel
+        if self.flat:
+            pos[:, 2] = 0.0
+        else:
+            pos[:, 2] = self.profile.height(self.speed * data.time + pos[:, 0], self.side)
+        data.mocap_pos[self.mocap] = pos
+
+
+class Peaks:
+    """Running peaks of the summary's angles and torques (memory independent of the run's length).
+
+    Gimbal angles are absolute; the launcher's angles (vehicle, pedestal, turret) are measured from the
+    static equilibrium of the operating point, so that a peak is a vibration, not the static pose.
+    """
+
+    def __init__(self, scene: Scene):
+        m = scene.model
+        self.joints = [j for j in PEAK_ANGLE_JOINTS if scene.has_joint(j)]
+        self.qadr = np.array([m.joint(j).qposadr[0] for j in self.joints], dtype=int)
+        self.actuators = [m.actuator(i).name for i in range(m.nu)]
+        self.angle = np.zeros(len(self.joints))
+        self.torque = np.zeros(m.nu)
+        self.reference = np.zeros(len(self.joints))
+
+    def start(self, scene: Scene, data: mujoco.MjData) -> None:
+        gimbal = set(PLATFORM_JOINTS) | set(GYRO_GIMBALS)
+        self.reference = np.array([0.0 if j in gimbal else data.qpos[a] for j, a in zip(self.joints, self.qadr)])
+
+    def after_step(self, data: mujoco.MjData) -> None:
+        np.maximum(self.angle, np.abs(data.qpos[self.qadr] - self.reference), out=self.angle)
+        np.maximum(self.torque, np.abs(data.actuator_force), out=self.torque)
+
+    def summary(self) -> PeakFigures:
+        return PeakFigures(
+            angle_rad={j: float(v) for j, v in zip(self.joints, self.angle)},
+            torque_nm={a: float(v) for a, v in zip(self.actuators, self.torque)},
+        )
+
+
+class Progress:
+    """One line on stderr every few seconds of wall time."""
+
+    def __init__(self, duration: float, every_s: float = 2.0):
+        self.duration, self.every_s = duration, every_s
+        self.start_time = self.last = time.perf_counter()
+
+    def start(self, scene: Scene, data: mujoco.MjData) -> None:
+        self.start_time = self.last = time.perf_counter()
+
+    def after_step(self, data: mujoco.MjData) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every_s:
+            self.last = now
+            rtf = data.time / max(now - self.start_time, 1e-9)
+            print(
+                f"  t = {data.time:7.3f} / {self.duration:.3f} s ({100 * data.time / self.duration:3.0f} %), "
+                f"{rtf:.2f}x real time",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+class CallableController:
+    """A plain function ``controller(model, data)`` as a component: sets ``d.ctrl`` each period, and
+    joins its ``summary()`` to the run's when it has one."""
+
+    def __init__(self, fn: Callable[[mujoco.MjModel, mujoco.MjData], None], model: mujoco.MjModel):
+        self.fn, self.model = fn, model
+
+    def before_step(self, data: mujoco.MjData) -> None:
+        self.fn(self.model, data)
+
+    def summary(self) -> Part | None:
+        summary = getattr(self.fn, "summary", None)
+        return summary() if summary is not None else None
+
+
+class CallableObserver:
+    """A plain function ``observe(scene, data)`` as a component, called each period before the step."""
+
+    def __init__(self, fn: Callable[[Scene, mujoco.MjData], None], scene: Scene):
+        self.fn, self.scene = fn, scene
+
+    def before_step(self, data: mujoco.MjData) -> None:
+        self.fn(self.scene, data)

@@ -1,0 +1,112 @@
+"""What ``gyromj run`` prints: a run's summary in lines a person reads (figures with frames and units)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from gyromj.summary import PeakFigures, RunSummary
+
+
+def summary_lines(summary: RunSummary) -> list[str]:
+    from gyromj.controllers.feedback import ControlFigures
+    from gyromj.excitation import ExcitationFigures
+    from gyromj.salvo import SalvoFigures
+    from gyromj.statistics import LauncherFigures, StabilisationFigures
+
+    lines = [
+        f"scenario {summary.scenario} (seed {summary.seed})",
+        f"  simulated {summary.sim_time_s:.3f} s in {summary.wall_time_s:.2f} s of wall time "
+        f"({summary.realtime_factor:.2f}x real time, {summary.physics_steps} steps)",
+    ]
+    peaks = summary.part(PeakFigures)
+    if peaks is not None:
+        lines.append(
+            "  peak joint angles [mrad] (gimbals from their null, launcher from its static equilibrium): "
+            + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in peaks.angle_rad.items())
+        )
+        lines.append("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in peaks.torque_nm.items()))
+    control = summary.part(ControlFigures)
+    if control is not None:
+        line = f"  control {control.mode} ({control.lqr_design} LQR, weights {control.lqr_weights}): "
+        line += f"ITAE {control.itae_rad_s2:.3g} rad s^2"
+        if control.settling_time_s is not None:
+            line += f", settling {control.settling_time_s:.3f} s" + ("" if control.settled else " (not settled)")
+        if control.tracking_error_rel is not None:
+            line += f", tracking error {100 * control.tracking_error_rel:.2f} % of the cone"
+        saturated = {k: v for k, v in control.saturation_fraction.items() if v > 0}
+        line += f", saturated: {saturated or 'never'}"
+        lines.append(line)
+    stab = summary.part(StabilisationFigures)
+    if stab is not None:
+        lines.append(
+            f"  platform inertial attitude error: rms {1e3 * stab.platform_rms_error_rad:.3g} mrad, "
+            f"peak {1e3 * stab.platform_peak_error_rad:.3g} mrad; "
+            f"pedestal rms inertial angle {1e3 * stab.pedestal_rms_angle_rad:.3g} mrad"
+        )
+        label = "closed loop" if control is not None else "control off"
+        runs = [(label, stab)] + ([("control off", stab.control_off)] if stab.control_off is not None else [])
+        for name, figures in runs:
+            if figures.isolation_db:
+                points = ", ".join(f"{f} Hz {v:+.1f}" for f, v in figures.isolation_db.items())
+                lines.append(f"  isolation {name} [dB]: {points}")
+            elif figures.isolation_reason:
+                lines.append(f"  isolation {name}: not measured ({figures.isolation_reason})")
+    salvo = summary.part(SalvoFigures)
+    if salvo is not None:
+        for launch in salvo.launches:
+            if launch.state == "latched":
+                fate = f"not fired (scheduled at {launch.release_time_s:.3f} s, after the run's end)"
+            elif launch.state == "on_rail":
+                fate = f"released at {launch.release_time_s:.3f} s, still on the rail at the run's end"
+            else:
+                fate = (
+                    f"released at {launch.release_time_s:.3f} s, left the rail at {launch.exit_time_s:.3f} s, "
+                    f"{launch.exit_speed_m_s:.2f} m/s"
+                )
+            lines.append(f"  {launch.missile}: {fate}")
+    launcher = summary.part(LauncherFigures)
+    if launcher is not None:
+        seeds = list(launcher.per_seed or {})
+        over = f" (mean over seeds {', '.join(seeds)}, +- spread)" if len(seeds) > 1 else ""
+        lines.append(f"  launcher angular acceleration std [rad/s^2, body axes]{over}:")
+        for body in ("pedestal", "turret"):
+            parts = []
+            for axis in ("pitch", "tilt"):
+                value = launcher.sigma[f"{body}_{axis}"]
+                spread = (launcher.spread or {}).get(f"{body}_{axis}")
+                if value is None:
+                    parts.append(f"{axis} not measured")
+                else:
+                    parts.append(f"{axis} {value:.4g}" + (f" +- {spread:.2g}" if spread is not None else ""))
+            lines.append(f"    {body}: " + ", ".join(parts))
+        if launcher.reason:
+            lines.append(f"    ({launcher.reason})")
+    excitation = summary.part(ExcitationFigures)
+    if excitation is not None:
+        lines.append(
+            f"  pedestal inertial angular acceleration std [rad/s^2, world axes]: pitch {excitation.pitch:.4g}, "
+            f"tilt {excitation.tilt:.4g}"
+        )
+    return lines
+
+
+def log_lines(summary: RunSummary) -> list[str]:
+    """Each log file of the run with its state."""
+    from gyromj.study import CompanionFigures
+
+    lines = []
+    if summary.log is not None:
+        lines.append(f"  log {summary.log.state}: {summary.log.path}")
+    companions = summary.part(CompanionFigures)
+    for record in companions.runs if companions is not None else ():
+        if record.log is not None:
+            line = f"  companion {record.label} log {record.log.state}: {record.log.path}"
+        else:
+            line = f"  companion {record.label}: no log"
+        lines.append(line + (f" ({record.error})" if record.error else ""))
+    return lines
+
+
+def print_summary(summary: RunSummary, out: Callable[[str], None] = print) -> None:
+    for line in summary_lines(summary) + log_lines(summary):
+        out(line)

@@ -1,0 +1,20 @@
+"""The errors a user can meet, in a module that imports nothing heavy (the command line catches them)."""
+
+
+class ConfigError(ValueError):
+    """Bad input: the message names the field, the rule and the value received."""
+
+
+class PhysicsError(RuntimeError):
+    """The simulation diverged; the message names MuJoCo's warning and the simulated time."""
+
+    def __init__(self, message: str, sim_time: float):
+        super().__init__(message)
+        self.sim_time = sim_time
+
+    def __reduce__(self):  # so that it crosses from a worker process intact
+        return (PhysicsError, (str(self), self.sim_time))
+
+
+class Interrupted(Exception):
+    """A stop was requested (SIGINT, SIGTERM) before the run began: nothing was written."""

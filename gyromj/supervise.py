@@ -1,0 +1,65 @@
+"""Child processes that never outlive their parent, and a stop request they can see.
+
+Every process gyromj starts (log writers, companion, sweep and tune workers) calls
+:func:`die_with_parent` first: the kernel kills it when its parent dies (Linux ``PR_SET_PDEATHSIG``),
+and a watchdog thread ends it within ``WATCHDOG_S`` if its parent changes (any platform, and the case
+where the parent thread that started it, not the parent process, ended). So a SIGKILLed run leaves no
+orphan behind.
+
+SIGINT and SIGTERM are the parent's to handle: the children ignore them (a terminal's Ctrl-C reaches
+the whole process group) and stop when the parent asks, through :data:`STOP`, an event shared with the
+worker processes of a :class:`gyromj.executor.LocalExecutor`.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+WATCHDOG_S = 0.5
+PR_SET_PDEATHSIG = 1
+
+# Set in worker processes by worker_init: the parent's request that the runs stop early.
+STOP = None
+
+
+def die_with_parent(parent: int | None = None) -> None:
+    """End this process when its parent dies (call first thing in a child process). parent: the pid
+    the parent had when it started this process (so that a parent already gone is noticed)."""
+    parent = os.getppid() if parent is None else parent
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass  # not Linux: the watchdog below does it
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="gyromj-parent-watchdog", daemon=True).start()
+
+
+def ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def worker_init(stop_event, parent: int) -> None:
+    """Initializer of a local worker process: supervised, deaf to Ctrl-C, and told of stop requests."""
+    global STOP
+    ignore_interrupts()
+    die_with_parent(parent)
+    STOP = stop_event
+
+
+def stop_requested() -> bool:
+    """True once the parent asked the runs of this worker process to stop (False outside workers)."""
+    return STOP is not None and STOP.is_set()

@@ -1,0 +1,257 @@
+"""The run assembly: the same figures as before the redesign, the library's study equal to the command
+line's, module boundaries, and supervised child processes (SIGKILL, SIGINT mid-run and at start-up)."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import gyromj
+from gyromj.cli import main
+from gyromj.logread import scan
+
+REPO = Path(__file__).resolve().parents[1]
+BEFORE = Path(__file__).parent / "data" / "summaries-before-assembly"
+GYROMJ = str(Path(sys.executable).with_name("gyromj"))
+# Wall-clock figures differ from run to run; everything else is deterministic for a scenario and seed.
+WALL_CLOCK = {"wall_time_s", "realtime_factor"}
+# Keys the typed summary added (docs/summary.md): the log's state and the unmeasured figures' reasons.
+ADDED = {"unmeasured", "log_state", "state"}
+
+RUNS = {
+    "release": ["release"],
+    "conical-scan": ["conical-scan"],
+    "battlefield-5s": ["battlefield", "--duration", "5"],
+}
+
+
+def _same(before, after, path: str, changed: dict[str, str]) -> None:
+    """after holds every value of before, equal, except the keys of ``changed`` (which say what they
+    became); keys in ADDED may be new."""
+    if isinstance(before, dict):
+        assert isinstance(after, dict), path
+        assert set(after) - set(before) <= ADDED, f"{path}: new keys {set(after) - set(before)}"
+        for key, value in before.items():
+            if key in WALL_CLOCK:
+                continue
+            _same(value, after[key], f"{path}.{key}" if path else key, changed)
+    elif isinstance(before, list):
+        assert isinstance(after, list) and len(after) == len(before), path
+        for i, (b, a) in enumerate(zip(before, after)):
+            _same(b, a, f"{path}[{i}]", changed)
+    elif path in changed:
+        assert changed[path] == "null" and after is None, f"{path}: {before!r} -> {after!r}"
+    elif path == "lqr_weights" and "/" in str(before):  # a bundled weights file: where it is installed varies
+        assert Path(after).name == Path(before).name
+    else:
+        assert after == before, f"{path}: {before!r} -> {after!r}"
+
+
+@pytest.fixture(scope="module")
+def command_line_summaries(tmp_path_factory):
+    out = tmp_path_factory.mktemp("summaries")
+    summaries = {}
+    for name, args in RUNS.items():
+        path = out / f"{name}.json"
+        assert main(["run", *args, "--no-log", "--summary-json", str(path)]) == 0
+        summaries[name] = json.loads(path.read_text())
+    return summaries
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_summaries_equal_those_before_the_redesign(command_line_summaries, name):
+    before = json.loads((BEFORE / f"{name}.json").read_text())
+    after = command_line_summaries[name]
+    changed = {}
+    if name == "battlefield-5s":
+        # The salvo starts at 20 s: the launcher's window holds no sample in 5 s, and one seed has no
+        # spread. The first release reported 0 for each; they are unmeasured now, with the reason.
+        for body in ("pedestal", "turret"):
+            for axis in ("pitch", "tilt"):
+                key = f"sigma_accel_{body}_{axis}_rad_s2"
+                changed.update({key: "null", f"{key}_spread": "null", f"launcher_per_seed.0.{key}": "null"})
+        assert set(after["unmeasured"]) == {k for k in changed if not k.startswith("launcher_per_seed")}
+        assert [launch["state"] for launch in after["launches"]] == ["latched"] * 4  # not fired
+    _same(before, after, "", changed)
+
+
+def test_run_study_returns_what_the_command_line_prints(command_line_summaries):
+    summary = gyromj.run_study(gyromj.load_scenario("battlefield"), duration=5.0)
+    library = summary.to_dict()
+    cli = command_line_summaries["battlefield-5s"]
+    assert set(library) == set(cli)
+    for key in set(cli) - WALL_CLOCK - {"lqr_weights"}:
+        assert library[key] == cli[key], key
+    assert summary.part(gyromj.RunSummary) is None  # parts are typed; a summary is not its own part
+
+
+def _top_level_imports(path: Path) -> set[str]:
+    """The gyromj modules a file imports at module level (imports inside functions are lazy)."""
+    names = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("gyromj"):
+            names.add(node.module)
+        elif isinstance(node, ast.Import):
+            names.update(a.name for a in node.names if a.name.startswith("gyromj"))
+        elif isinstance(node, ast.If):  # TYPE_CHECKING blocks import nothing at run time
+            continue
+    return names
+
+
+def _modules() -> dict[str, Path]:
+    out = {f"gyromj.{p.stem}": p for p in (REPO / "gyromj").glob("*.py") if p.stem != "__init__"}
+    out.update({f"gyromj.controllers.{p.stem}": p for p in (REPO / "controllers").glob("*.py")})
+    return out
+
+
+def test_no_import_cycles_and_controllers_import_no_run_loop():
+    modules = _modules()
+    graph = {name: {m for m in _top_level_imports(path) if m in modules} for name, path in modules.items()}
+
+    def visit(name: str, trail: list[str]) -> None:
+        assert name not in trail, "import cycle: " + " -> ".join([*trail, name])
+        for child in graph[name]:
+            visit(child, [*trail, name])
+
+    for name in graph:
+        visit(name, [])
+    run_loop = {"gyromj.assembly", "gyromj.simulate", "gyromj.study", "gyromj.components", "gyromj.mcaplog",
+                "gyromj.cli", "gyromj.tuning", "gyromj.sweep"}  # fmt: skip
+    for name, path in modules.items():
+        if name.startswith("gyromj.controllers."):
+            every = {n.module for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.ImportFrom)}
+            assert not every & run_loop, f"{name} imports {every & run_loop}"
+
+
+def test_the_command_line_module_and_names_import_nothing_heavy():
+    code = (
+        "import sys, gyromj.cli, gyromj.names; gyromj.cli.make_parser(); "
+        "print(sorted(m for m in ('mujoco', 'scipy', 'numpy', 'pydantic', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+    version = subprocess.run([GYROMJ, "--version"], capture_output=True, text=True)
+    assert version.returncode == 0 and version.stdout.startswith("gyromj ")
+
+
+# ---- supervised processes -------------------------------------------------------------------------
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below pid (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                children.setdefault(int(fields[1]), []).append(int(entry.name))
+    out, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.add(child)
+            todo.append(child)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _terminal_like() -> None:
+    """As a shell in a terminal starts a command: Ctrl-C's signal at its default (a background job, as
+    CI's, inherits it ignored), in its own process group."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    os.setpgrp()
+
+
+def _start_battlefield(tmp_path: Path, out: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [GYROMJ, "run", "battlefield", "--duration", "60", "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_terminal_like,
+    )
+
+
+def _wait_until_logging(proc: subprocess.Popen, *logs: Path, seconds: float = 0.6) -> None:
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            if all(p.exists() and p.stat().st_size > 0 and scan(p).duration_s > seconds for p in logs):
+                return
+        except ValueError:  # a file still being started
+            pass
+        time.sleep(0.3)
+    raise AssertionError("the run and its companion never logged")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+def test_sigkill_leaves_no_child_alive(tmp_path):
+    out = tmp_path / "killed.mcap"
+    proc = _start_battlefield(tmp_path, out)
+    _wait_until_logging(proc, out, out.with_name("killed.control-off.mcap"))
+    children = _descendants(proc.pid)
+    assert len(children) >= 3  # the companion worker, its log writer and the main log's writer
+    proc.kill()
+    proc.communicate(timeout=30)
+    time.sleep(5.0)  # the issue's bound: none alive 5 s after the kill
+    assert [pid for pid in children if _alive(pid)] == []
+
+
+def test_sigint_mid_run_closes_every_log_and_exits_130(tmp_path):
+    out = tmp_path / "stopped.mcap"
+    companion = out.with_name("stopped.control-off.mcap")
+    proc = _start_battlefield(tmp_path, out)
+    _wait_until_logging(proc, out, companion)
+    children = _descendants(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    for log in (out, companion):
+        info = scan(log)
+        assert info.closed, log
+        assert json.loads(info.metadata["gyromj.summary"]["interrupted"]) is True
+        assert f"interrupted: {log}" in err  # listed with its state
+    assert [pid for pid in children if _alive(pid)] == []
+
+
+@pytest.mark.parametrize("delay_s", [0.3, 1.5, 3.0])
+def test_sigint_at_start_up_exits_130_without_a_traceback(tmp_path, delay_s):
+    # 0.3 s: Python and the imports; 1.5 s: building the scene; 3 s: the writer and companion start-up
+    out = tmp_path / "early.mcap"
+    proc = _start_battlefield(tmp_path, out)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=30)  # a guard against the hang this test exists for
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("the run hung after Ctrl-C") from None
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "gyromj run: interrupted" in err, err
+    assert not list(tmp_path.glob("*.partial"))
+    logs = (out, out.with_name("early.control-off.mcap"))
+    if "nothing was written" in err:  # stopped before the first step
+        assert not any(log.exists() for log in logs)
+    for log in logs:
+        assert not log.exists() or scan(log).closed, f"{log} left unclosed"
