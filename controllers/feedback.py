@@ -74,13 +74,15 @@ def load_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray, str]:
     if not path.is_file():
         raise ConfigError(f"control.weights: {choice!r} is neither initial, optimized nor an existing file")
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
         q = np.diag(np.asarray(raw["q"], dtype=float))
         r = np.diag(np.asarray(raw["r"], dtype=float))
-    except (tomllib.TOMLDecodeError, KeyError, ValueError, TypeError) as exc:
+    except (tomllib.TOMLDecodeError, KeyError, ValueError, TypeError, OSError) as exc:
         raise ConfigError(f"control.weights file {str(path)!r}: needs arrays q (14) and r (7): {exc}") from None
     if q.shape != (14, 14) or r.shape != (7, 7):
         raise ConfigError(f"control.weights file {str(path)!r}: q must have 14 entries and r 7")
+    if not (np.isfinite(q).all() and np.isfinite(r).all() and (np.diag(q) >= 0).all() and (np.diag(r) > 0).all()):
+        raise ConfigError(f"control.weights file {str(path)!r}: q must be finite and >= 0, r finite and > 0")
     return q, r, str(path)
 
 
@@ -250,16 +252,23 @@ class PlatformController:
         """The control figures of the run."""
         n = max(self.periods, 1)
         displaced = (self.initial_error or 0.0) >= 1e-3
+        settled = displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9
         return ControlFigures(
             mode=self.mode,
             lqr_design=self.gains.design,
             lqr_weights=self.weights_source,
             lqr_spectral_radius=self.gains.spectral_radius,
             itae_rad_s2=self.itae,
-            # to 2 % of the initial displacement (None without one of at least 1 mrad); a run that never
-            # settles reports its length, with settled false
-            settling_time_s=self.last_unsettled if displaced else None,
-            settled=displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9,
+            # to 2 % of the initial displacement; None without one of at least 1 mrad, or not settled by the end
+            settling_time_s=self.last_unsettled if settled else None,
+            settled=settled,
+            settling_reason=None
+            if settled
+            else (
+                "not settled to 2 % of the initial error by the end of the run"
+                if displaced
+                else "no initial displacement of at least 1 mrad to settle from"
+            ),
             max_abs_torque_nm={a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
             saturation_fraction={a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
             # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
@@ -270,7 +279,8 @@ class PlatformController:
 @dataclass(frozen=True)
 class ControlFigures(Part):
     """The platform controller's figures. itae_rad_s2: integral of t |e| dt of the platform's inertial
-    attitude error [rad s^2]; settling_time_s: when the error last exceeded 2 % of its initial value [s];
+    attitude error [rad s^2]; settling_time_s: when the error last exceeded 2 % of its initial value [s]
+    (None, with settling_reason, without an initial displacement or when it never settled);
     max_abs_torque_nm: the largest unclipped command per motor [N m]; saturation_fraction: the fraction of
     control periods each motor's command exceeded its limit [-]; tracking_error_rel: the cone's largest
     error after 0.5 s over its half-angle [-]."""
@@ -285,6 +295,14 @@ class ControlFigures(Part):
     max_abs_torque_nm: Mapping[str, float]
     saturation_fraction: Mapping[str, float]
     tracking_error_rel: float | None
+    settling_reason: str | None = None
+
+    @property
+    def unmeasured(self) -> Mapping[str, str]:
+        out = {"settling_time_s": self.settling_reason} if self.settling_time_s is None and self.settling_reason else {}
+        if self.tracking_error_rel is None:
+            out["tracking_error_rel"] = "no cone reference"
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -110,9 +110,9 @@ def peak_memory_mb(scenario: str, duration: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="gyromj bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    from gyromj.cli import Parser
+
+    parser = Parser(prog="gyromj bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per timed run")
     parser.add_argument("--repeats", type=int, default=5)

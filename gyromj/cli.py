@@ -1,8 +1,9 @@
 """The ``gyromj`` command line.
 
 Exit status: 0 success, 2 bad input (one line naming the field, the rule and the value), 3 the physics
-diverged (the message names MuJoCo's warning and the simulated time), 130 / 143 interrupted by SIGINT /
-SIGTERM (every log closed). The module imports nothing heavy until a subcommand runs.
+diverged (the message names MuJoCo's warning and the simulated time), 4 an output could not be written
+(a full or read-only disk: one line, the partial log kept as FILE.partial), 130 / 143 interrupted by
+SIGINT / SIGTERM (every log closed). The module imports nothing heavy until a subcommand runs.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 128 + 2  # SIGINT
+EXIT_WRITE_FAILED = 4
 
 
 def _scenario_overrides(args: argparse.Namespace) -> list[str]:
@@ -28,13 +30,38 @@ def _scenario_overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
-def _check_writable(path: str, flag: str) -> Path:
-    out = Path(path)
-    if not out.parent.exists():
-        raise ValueError(f"{flag} {path}: the folder {str(out.parent)!r} does not exist")
-    if out.is_dir():
-        raise ValueError(f"{flag} {path}: is a folder, not a file")
-    return out
+def _check_file(path: str, flag: str, args: argparse.Namespace, suffixes: tuple[str, ...] = ()) -> Path:
+    """An output file, checked before any work (gyromj.outputs' rule; --force to replace one)."""
+    from gyromj.outputs import check_file
+
+    return check_file(path, flag, getattr(args, "force", False), suffixes)
+
+
+def _check_folder(path: str, flag: str, args: argparse.Namespace) -> Path:
+    from gyromj.outputs import check_folder
+
+    return check_folder(path, flag, getattr(args, "force", False))
+
+
+def _write_json(path: Path, data: dict, args: argparse.Namespace) -> None:
+    from gyromj.outputs import write_text
+
+    write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n", getattr(args, "force", False))
+
+
+def _check_port(port: int, busy: bool) -> None:
+    """--live's port: in range, and (busy) free now, so that a busy port fails before any log exists."""
+    import socket
+
+    if not 1024 <= port <= 65535:
+        raise ValueError(f"--live-port must be in 1024..65535 (an unprivileged port), got {port}")
+    if not busy:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ValueError(f"--live-port {port}: cannot serve on 127.0.0.1:{port} ({exc.strerror})") from None
 
 
 def _every(rate_hz: float | None, ctrl_dt: float, flag: str, default: int | None) -> int | None:
@@ -78,20 +105,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gyromj.console import log_lines, summary_lines
     from gyromj.errors import Interrupted, PhysicsError
     from gyromj.mcaplog import LogOptions
-    from gyromj.outputs import default_log_path
+    from gyromj.outputs import check_distinct, default_log_path
     from gyromj.study import run_study
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
-    summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
+    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json else None
     signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", 1)
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
     if args.no_log and (args.out or args.live):
         raise ValueError("--no-log cannot be combined with --out or --live")
     record_path = None
     if args.record_pedestal:
-        record_path = _check_writable(args.record_pedestal, "--record-pedestal")
-        if record_path.suffix != ".npz":
-            raise ValueError(f"--record-pedestal {record_path}: must end in .npz")
+        record_path = _check_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
+    _check_port(args.live_port, busy=args.live)
     log = None
     if not args.no_log:
         source = scenarios.resolve_path(args.scenario).read_text()
@@ -99,6 +125,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
         out = Path(args.out) if args.out else default_log_path(s.name)
         log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
+    check_distinct({"--out": log.path if log else None, "--summary-json": summary_path,
+                    "--record-pedestal": record_path})  # fmt: skip
 
     def announce(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)
@@ -118,7 +146,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if record_path is not None:
         print(f"  pedestal motion recorded to {record_path}")
     if summary_path is not None:
-        summary_path.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
+        _write_json(summary_path, summary.to_dict(), args)
         print(f"  summary written to {summary_path}")
     files = log_lines(summary)
     if stop.received is not None:
@@ -144,15 +172,11 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def cmd_params(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
-    from gyromj.scenario import Scenario
+    from gyromj.scenario import field_info
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     for key, value in s.flat().items():
-        section, _, name = key.rpartition(".")
-        model = Scenario
-        for part in section.split(".") if section else ():
-            model = model.model_fields[part].annotation
-        info = model.model_fields[name]
+        info = field_info(key)
         unit = (info.json_schema_extra or {}).get("unit", "-")
         print(f"{key:<40} {value!s:<28} {unit:<10} {info.description or ''}")
     return 0
@@ -168,15 +192,12 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     from gyromj.model import build
 
     s = scenarios.load(args.scenario, _scenario_overrides(args))
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        if out.suffix not in (".npz", ".mat"):
-            raise ValueError(f"--out {out}: must end in .npz or .mat")
-        _check_writable(str(out), "--out")
-    if args.bode and not Path(args.bode).parent.exists():
-        raise ValueError(f"--bode {args.bode}: the folder {str(Path(args.bode).parent)!r} does not exist")
+    out = _check_file(args.out, "--out", args, (".npz", ".mat")) if args.out else None
+    bode = _check_folder(args.bode, "--bode", args) if args.bode else None
     scene = build(s)
     lin = controlled_subsystem(scene)
+    if bode is not None and lin.meta["E"].shape[1] == 0:
+        raise ValueError(f"--bode {bode}: scenario {s.name!r} has a fixed base: there is no base motion to reject")
     q, r, source = load_weights(scene)
     gains = design(lin.A, lin.B, q, r, s.sim.ctrl_dt, s.control.design)
     print(f"scenario {s.name}: {lin.A.shape[0]} states, {lin.B.shape[1]} inputs, {lin.meta['E'].shape[1]} disturbances")
@@ -207,25 +228,31 @@ def cmd_linearize(args: argparse.Namespace) -> int:
             "ctrl_dt": np.array(s.sim.ctrl_dt),
             "scenario": np.array(s.name),
         }
-        if out.suffix == ".npz":
-            np.savez(out, **arrays)
-        else:
-            from scipy.io import savemat
+        from gyromj.outputs import replacing
 
-            savemat(out, arrays)
+        with replacing(out, args.force) as temporary, temporary.open("wb") as f:
+            if out.suffix == ".npz":
+                np.savez(f, **arrays)
+            else:
+                from scipy.io import savemat
+
+                savemat(f, arrays)
         print(f"written to {out}")
-    if args.bode:
+    if bode is not None:
+        from gyromj.outputs import replacing_folder
         from gyromj.plots import plot_disturbance_rejection
 
-        if lin.meta["E"].shape[1] == 0:
-            raise ValueError("--bode: this scenario has a fixed base, so there is no base motion to reject")
-        for path in plot_disturbance_rejection(lin, gains, Path(args.bode)):
-            print(path)
+        with replacing_folder(bode, args.force) as folder:
+            written = plot_disturbance_rejection(lin, gains, folder)
+        for path in written:
+            print(bode / path.name)
     return 0
 
 
 def _seconds(value: float | None) -> str:
-    return "not measured (no initial displacement)" if value is None else f"{value:.3f} s"
+    return (
+        "not measured (not settled within the run, or no initial displacement)" if value is None else f"{value:.3f} s"
+    )
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -243,7 +270,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
     if args.evaluations < 1:
         raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
-    out = _check_writable(args.out or f"{s.name}.weights.toml", "--out")
+    out = _check_file(args.out or f"{s.name}.weights.toml", "--out", args, (".toml",))
     s = s.model_copy(update={"sim": s.sim.model_copy(update={"progress": False})})
     from gyromj.executor import make_executor
 
@@ -270,25 +297,21 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print("group exponents: " + ", ".join(f"{g} {p:+.3f}" for g, p in zip(GROUPS, result.exponents)))
     print("q = " + np.array2string(np.diag(result.q), precision=4, max_line_width=200))
     print("r = " + np.array2string(np.diag(result.r), precision=4, max_line_width=200))
-    write_weights(result, out, s)
+    write_weights(result, out, s, force=args.force)
     print(f"written to {out} (use it with --set control.weights={out})")
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from gyromj.executor import make_executor
-    from gyromj.sweep import RESULTS, parse_grid, plan, sweep
+    from gyromj.sweep import RESULTS, check_sweep_folder, parse_grid, plan, sweep
 
     grid = parse_grid(args.grid or [])
     if not grid:
         raise ValueError("gyromj sweep needs at least one --grid key=v1,v2,...")
     overrides = _scenario_overrides(args)
     runs = plan(args.scenario, grid, args.seeds, overrides)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a folder")
-    if not out.parent.exists():
-        raise ValueError(f"--out {out}: the folder {str(out.parent)!r} does not exist")
+    out = check_sweep_folder(Path(args.out), runs)
     executor = make_executor(args.workers, args.cluster)
     print(f"sweep of {runs[0].scenario.name}: {len(runs)} runs on {executor.describe()}, results in {out / RESULTS}")
     with _StopSignal() as stop:
@@ -311,17 +334,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
         amplitudes = [float(a) for a in args.amplitudes.split(",")]
     except ValueError:
         raise ValueError(f"--amplitudes must be comma-separated numbers in rad, got {args.amplitudes!r}") from None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a folder")
-    summary_path = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
+    out = _check_folder(args.out, "--out", args)
+    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json else None
     s = scenarios.load(args.scenario, _scenario_overrides(args))
     # an initial displacement in rad (within the gimbals' stops), or a factor on the pedestal excitation
     high = 5.0 if s.excitation.kind == "pedestal" else 0.5
     if not amplitudes or any(not 0 < a <= high for a in amplitudes):
         what = "factors of the excitation" if high == 5.0 else "initial displacements in rad"
         raise ValueError(f"--amplitudes must be {what} in (0, {high:g}], got {args.amplitudes!r}")
-    summary = run_compare(s, amplitudes, out)
+    from gyromj.outputs import replacing_folder
+
+    with replacing_folder(out, args.force) as folder:
+        summary = run_compare(s, amplitudes, folder)
+    summary["figures"] = [str(out / Path(p).name) for p in summary["figures"]]
     unit = "x" if s.excitation.kind == "pedestal" else " rad"
     print(f"scenario {s.name}: total rms difference over the angles / their rms (linear - nonlinear)")
     for key, values in summary["rms_error_rel"].items():
@@ -334,7 +359,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
           f"configuration), {summary['paper_model_ab_max_entry_rel_diff_real_frames']:.3g} (real frames)")  # fmt: skip
     print(f"  figures and logs in {out}")
     if summary_path is not None:
-        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        _write_json(summary_path, summary, args)
         print(f"  summary written to {summary_path}")
     return 0
 
@@ -342,7 +367,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_paper_model(args: argparse.Namespace) -> int:
     from gyromj.compare_matrices import compare, paper_configuration
 
-    out = _check_writable(args.summary_json, "--summary-json") if args.summary_json else None
+    out = _check_file(args.summary_json, "--summary-json", args) if args.summary_json else None
     summary: dict = {}
     for key, real in (
         ("paper_model_ab_max_entry_rel_diff", False),
@@ -358,7 +383,7 @@ def cmd_paper_model(args: argparse.Namespace) -> int:
         summary[key] = result["max_entry_rel_diff"]
         summary[key.replace("max_entry_rel_diff", "details")] = result
     if out is not None:
-        out.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        _write_json(out, summary, args)
         print(f"  summary written to {out}")
     return 0
 
@@ -373,17 +398,16 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from gyromj.logread import scan
+    from gyromj.outputs import replacing_folder
     from gyromj.plots import plot_log
 
     log = Path(args.log)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a folder")
-    if not out.parent.exists():
-        raise ValueError(f"--out {out}: the folder {str(out.parent)!r} does not exist")
+    out = _check_folder(args.out, "--out", args)
     scan(log)  # fails early and clearly on a file that is not MCAP
-    for path in plot_log(log, out):
-        print(path)
+    with replacing_folder(out, args.force) as folder:
+        written = plot_log(log, folder)
+    for path in written:
+        print(out / path.name)
     return 0
 
 
@@ -402,10 +426,30 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with bad options reported as one line (the rule of every gyromj error), exit 2, and
+    docstring markup (``code``, :mod:`name`) shown as plain text in --help."""
+
+    def __init__(self, *args, **kwargs):
+        if kwargs.get("description"):
+            kwargs["description"] = plain(kwargs["description"])
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def plain(text: str) -> str:
+    """Docstring text without its reStructuredText markup."""
+    import re
+
+    return re.sub(r":\w+:`([^`]+)`", r"\1", text).replace("``", "")
+
+
 def make_parser() -> argparse.ArgumentParser:
     from gyromj.names import DEFAULT_SCENARIO
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="gyromj",
         description="Gyro-stabilised platform on the elastic launcher of a self-propelled AA missile system (MuJoCo).",
     )
@@ -429,10 +473,12 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario headless and print its summary")
     scenario_args(p)
     p.add_argument("--out", metavar="FILE.mcap", help="MCAP log of the run (default: a new file under runs/)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing --out file (replaced when complete)")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing outputs (log, --summary-json, --record-pedestal) once complete")  # fmt: skip
     p.add_argument("--no-log", action="store_true", help="write no MCAP log (benchmarks)")
     p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
-    p.add_argument("--live-port", type=int, default=8765, metavar="PORT", help="port of --live (loopback)")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="port of --live, on 127.0.0.1 only (1024-65535, default 8765)")  # fmt: skip
     p.add_argument("--signal-rate", type=float, metavar="HZ", help="signal logging rate (default: the control rate)")
     p.add_argument("--tf-rate", type=float, metavar="HZ", help="transform logging rate (default: 50 Hz)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
@@ -454,6 +500,7 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_args(p)
     p.add_argument("--out", metavar="FILE.npz|FILE.mat", help="export A, B, E, K, names and the operating point")
     p.add_argument("--bode", metavar="DIR", help="draw the disturbance rejection (base rate to platform rate)")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_linearize)
 
     p = sub.add_parser("tune", help="search LQR weights on simulated runs, from the paper's initial ones")
@@ -466,6 +513,7 @@ def make_parser() -> argparse.ArgumentParser:
         "--workers", type=int, metavar="N", help="local worker processes (default: seeds + 1, at most the cores)"
     )
     p.add_argument("--cluster", metavar="ADDRESS", help="evaluate on an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_tune, seed=None)
 
     p = sub.add_parser("sweep", help="run a scenario over a parameter grid and seeds, in parallel; a results table")
@@ -485,11 +533,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and MCAP logs")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
     p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_compare, seed=None)
 
     p = sub.add_parser("paper-model", help="the paper's linear model (4.1-4.2) against the engine's, entry by entry")
     scenario_args(p)
     p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_paper_model)
 
     p = sub.add_parser("bench", help="speed against the bare engine, logging overhead, sweep throughput, memory",
@@ -507,6 +557,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="PNG figures of an MCAP log")
     p.add_argument("log", metavar="FILE.mcap")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("view", help="open MuJoCo's interactive viewer (needs a display)")
@@ -527,7 +578,7 @@ def _version() -> str:
 def main(argv: list[str] | None = None) -> int:
     """The error boundary of every subcommand: bad input exits 2 with one line, a divergence 3, an
     interruption 128 + the signal (130 for Ctrl-C), never with a traceback."""
-    from gyromj.errors import PhysicsError
+    from gyromj.errors import OutputWriteError, PhysicsError
 
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv else "gyromj"
@@ -551,6 +602,9 @@ def main(argv: list[str] | None = None) -> int:
     except PhysicsError as exc:
         print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
+    except OutputWriteError as exc:
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (start-up, imports)
         print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -18,3 +18,7 @@ class PhysicsError(RuntimeError):
 
 class Interrupted(Exception):
     """A stop was requested (SIGINT, SIGTERM) before the run began: nothing was written."""
+
+
+class OutputWriteError(OSError):
+    """An output could not be written while the command ran (a full or read-only disk)."""

@@ -131,10 +131,16 @@ def load_recording(path: str, start: float, duration: float) -> dict[str, np.nda
     if not Path(path).is_file():
         raise ConfigError(f"excitation.recording: {path!r} does not exist")
     try:
-        with np.load(path) as data:
+        with np.load(path, allow_pickle=False) as data:
             r = {k: np.asarray(data[k], dtype=float) for k in data.files if k != "meta"}
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"excitation.recording: {path!r} is not a pedestal recording ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - numpy's and zipfile's errors have no common base
+        raise ConfigError(
+            f"excitation.recording: {path!r} is not a pedestal recording ({type(exc).__name__}: {exc})"
+        ) from None
+    if not all(v.ndim == 1 and np.isfinite(v).all() for v in r.values()) or len({v.size for v in r.values()}) > 1:
+        raise ConfigError(f"excitation.recording: {path!r}: its arrays must be finite, 1-D and of one length")
+    if "t" in r and (r["t"].size < 2 or np.any(np.diff(r["t"]) <= 0)):
+        raise ConfigError(f"excitation.recording: {path!r}: its times t must increase")
     needed = ["t"] + [f"{axis}_{kind}" for axis in ("pitch", "tilt") for kind in RECORDED]
     if any(k not in r for k in needed):
         raise ConfigError(f"excitation.recording: {path!r} lacks {', '.join(k for k in needed if k not in r)}")

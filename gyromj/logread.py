@@ -89,6 +89,8 @@ def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo
                     saw_data_end = True
                 elif isinstance(record, Footer):
                     saw_footer = True
+        except LogReadError:  # a message the caller could not decode: not a truncation
+            raise
         except Exception as exc:  # noqa: BLE001 - any decoding failure ends a truncated file the same way
             info.stop_reason = f"truncated or damaged after the last complete record ({type(exc).__name__})"
     info.closed = saw_footer and saw_data_end and not info.stop_reason
@@ -162,9 +164,19 @@ def read_series(path: Path, topics: list[str]) -> tuple[LogInfo, dict[str, dict[
     def collect(topic: str, t_ns: int, data: bytes, schema: Schema | None) -> None:
         if schema is None or schema.encoding != "protobuf":
             return
-        if schema.id not in classes:
-            classes[schema.id] = message_class(schema)
-        rows[topic].append(((t_ns - EPOCH_NS) / 1e9, flatten(classes[schema.id].FromString(data))))
+        try:
+            if schema.id not in classes:
+                classes[schema.id] = message_class(schema)
+            message = classes[schema.id].FromString(data)
+        except LogReadError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - protobuf's decode errors have no common base
+            t = (t_ns - EPOCH_NS) / 1e9
+            raise LogReadError(
+                f"{path}: the message on {topic} at t = {t:.4f} s cannot be decoded as {schema.name} "
+                f"({type(exc).__name__}): the file is damaged"
+            ) from None
+        rows[topic].append(((t_ns - EPOCH_NS) / 1e9, flatten(message)))
 
     info = scan(path, set(topics), collect)
     series: dict[str, dict[str, np.ndarray]] = {}

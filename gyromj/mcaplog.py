@@ -40,7 +40,7 @@ from foxglove.mcap import MCAPWriteOptions
 import foxglove
 from gyromj.foxscene import TransformTree, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
-from gyromj.outputs import LogPathError, check_output_path, git_commit
+from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.signals import TOPICS, Signals
 from gyromj.supervise import die_with_parent, ignore_interrupts
@@ -141,6 +141,9 @@ def _writer_main(conn, setup: dict[str, Any]) -> None:
     dies with the run (gyromj.supervise)."""
     ignore_interrupts()
     die_with_parent(setup["parent"])
+    # The SDK logs each failed write on stderr (hundreds of lines on a full disk); the failure is
+    # reported once, to the run, by the flush or close that raises.
+    foxglove.set_log_level("CRITICAL")
     try:
         writer = _Writer(setup)
     except BaseException as exc:  # noqa: BLE001 - reported to the run, which raises it
@@ -195,9 +198,12 @@ class McapLog:
         check_output_path(path, options.force)
         self.scene = scene
         self.path = path
+        self.force = options.force
         self.state: str | None = None  # set on close: complete, interrupted, diverged (gyromj.summary)
-        # Never a half-written file over an existing log: write beside it, replace it on close.
-        self.writing = path.with_name(path.name + ".partial") if path.exists() else path
+        # The log is written as FILE.partial, held by this run, and renamed to FILE once closed: never a
+        # half-written file under the final name, nor over an existing log.
+        self.writing = partial_path(path)
+        self.claim = Claim(self.writing)
         ctrl_hz = 1.0 / scene.scenario.sim.ctrl_dt
         self.signal_every = options.signal_every
         tf_every = options.tf_every
@@ -240,6 +246,7 @@ class McapLog:
         self.process.join(timeout=5)
         self.conn.close()
         self.writing.unlink(missing_ok=True)
+        self.claim.release()
 
     def _expect(self, word: str) -> None:
         try:
@@ -248,7 +255,10 @@ class McapLog:
             kind, detail = "error", f"the writer process ended (exit code {self.process.exitcode})"
         if kind != word:
             self.closed = True
-            raise RuntimeError(f"MCAP writer for {self.path}: {detail}")
+            self.claim.release()
+            raise OutputWriteError(
+                f"the log could not be written ({detail}); what was written before is kept in {self.writing}"
+            )
 
     def _metadata(self) -> dict[str, dict[str, str]]:
         s = self.scene.scenario
@@ -293,7 +303,12 @@ class McapLog:
     def _hand_over(self) -> None:
         if self.conn.poll():  # between ready and closed the writer speaks only to report a failure
             self._expect("nothing")
-        self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))  # waits if it lags
+        try:
+            self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))  # waits if it lags
+        except (BrokenPipeError, ConnectionError):
+            self.closed = True
+            self.claim.release()
+            raise OutputWriteError(f"the log {self.writing} could not be written: the writer process ended") from None
         self.filled = 0
         self.tf_snaps = []
 
@@ -309,12 +324,22 @@ class McapLog:
             record = {k: json.dumps(v) for k, v in summary.items()} if summary is not None else None
             self.conn.send(("close", record))
             self._expect("closed")
+        except (BrokenPipeError, EOFError, ConnectionError) as exc:
+            raise OutputWriteError(
+                f"the log {self.writing} could not be closed: the writer process ended ({exc})"
+            ) from None
         finally:
             self.process.join(timeout=60)
             self.conn.close()
-        if self.writing != self.path:
-            os.replace(self.writing, self.path)
+            self.claim.release()
+        if self.destination(state) == self.path:
+            publish(self.writing, self.path, self.force)
         self.state = state
+
+    def destination(self, state: str) -> Path:
+        """Where the closed log will be: FILE, unless the run did not complete and FILE holds an older
+        log, which only a complete run replaces (the closed new one then stays FILE.partial)."""
+        return self.path if state == "complete" or not self.path.exists() else self.writing
 
 
 __all__ = ["McapLog", "LogOptions", "LogPathError", "EPOCH_NS", "sim_ns"]

@@ -315,6 +315,14 @@ def quiet_empty_prefix():
         mujoco.set_mju_user_warning(previous)
 
 
+def scene_xml(scene: Scene) -> str:
+    """The compiled scene as one self-contained MJCF document with its numbers and its operating point
+    (keyframe): ``mujoco.MjModel.from_xml_string`` and MuJoCo's ``simulate`` load it. MuJoCo's writer
+    prints 6 significant digits, so the reloaded model equals this one to that precision."""
+    with quiet_empty_prefix():
+        return scene.spec.to_xml()
+
+
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
     with quiet_empty_prefix():
         return spec.compile()

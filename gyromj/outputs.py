@@ -1,20 +1,203 @@
-"""Where a run's files go, and what they record of where they came from (provenance).
+"""Where a command's files go, by one rule, and what they record of where they came from.
 
-Every output path of a run is checked before any work starts (:func:`check_output_path`); the default
-log is a new file under ``runs/`` (:func:`default_log_path`); companion logs sit beside their run's log
-(:func:`companion_log_path`).
+The rule, for every file and folder any command writes:
+
+* checked before any work starts (:func:`check_file`, :func:`check_folder`, :func:`check_distinct`): the
+  parent folder exists, is a folder and is writable, the paths of one command are distinct, and an
+  existing file or folder is refused unless ``--force``;
+* written under a temporary name in the same folder and renamed into place only when complete
+  (:func:`replacing`, :func:`replacing_folder`): an existing one is replaced only on success, and without
+  force a file that appeared meanwhile is never replaced;
+* a log is claimed for its whole run (:class:`Claim`, a lock on ``FILE.partial``): a second run writing
+  the same path is refused at once.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
+import shutil
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
+from gyromj.errors import ConfigError, OutputWriteError
 
-class LogPathError(ValueError):
-    """The output path cannot be used (missing folder, not writable, or an existing file)."""
+
+class LogPathError(ConfigError):
+    """An output path cannot be used (missing folder, not writable, an existing file, a clash)."""
+
+
+def _parent(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _check_parent(path: Path, flag: str) -> None:
+    parent = _parent(path)
+    if not parent.exists():
+        raise LogPathError(f"{flag} {path}: the folder {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise LogPathError(f"{flag} {path}: {str(parent)!r} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise LogPathError(f"{flag} {path}: the folder {str(parent)!r} is not writable")
+
+
+def check_file(path: Path | str, flag: str, force: bool = False, suffixes: tuple[str, ...] = ()) -> Path:
+    """A file a command will write: refused (LogPathError naming the flag) unless it can be written."""
+    path = Path(path)
+    _check_parent(path, flag)
+    if suffixes and path.suffix not in suffixes:
+        raise LogPathError(f"{flag} {path}: must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise LogPathError(f"{flag} {path}: is a folder, not a file")
+    if path.exists() and not force:
+        raise LogPathError(f"{flag} {path}: the file exists; pass --force to replace it (once the new one is complete)")
+    return path
+
+
+def check_output_path(path: Path, force: bool, flag: str = "--out") -> None:
+    """A log's path: check_file, and no partial log of a killed or running run in the way."""
+    check_file(path, flag, force)
+    partial = partial_path(path)
+    if partial.exists() and not force and not Claim.free(partial):
+        raise LogPathError(f"{flag} {path}: another run is writing it ({partial.name} is held)")
+    if partial.exists() and not force:
+        raise LogPathError(
+            f"{flag} {path}: {partial.name} is left by a run that was killed (readable with gyromj info); "
+            "move it away, or pass --force to replace it"
+        )
+
+
+def check_folder(path: Path | str, flag: str, force: bool = False) -> Path:
+    """A folder a command will fill: refused if it exists (unless force) or cannot be made."""
+    path = Path(path)
+    _check_parent(path, flag)
+    if path.exists() and not path.is_dir():
+        raise LogPathError(f"{flag} {path}: exists and is a file, not a folder")
+    if path.exists() and not force:
+        raise LogPathError(
+            f"{flag} {path}: the folder exists; pass --force to replace it (once the new one is complete)"
+        )
+    return path
+
+
+def check_distinct(paths: dict[str, Path | None]) -> None:
+    """The outputs of one command must be different files: {flag: path}."""
+    seen: dict[Path, str] = {}
+    for flag, path in paths.items():
+        if path is None:
+            continue
+        key = Path(os.path.abspath(path))
+        if key in seen:
+            raise LogPathError(f"{flag} {path}: is also the path of {seen[key]}; give each output its own file")
+        seen[key] = flag
+
+
+def partial_path(path: Path) -> Path:
+    return path.with_name(path.name + ".partial")
+
+
+def publish(temporary: Path, final: Path, force: bool) -> None:
+    """Rename a complete temporary file into place: replacing only with force; without it a file that
+    appeared at final meanwhile is kept, and the new one stays at its temporary name."""
+    if force:
+        os.replace(temporary, final)
+        return
+    try:
+        os.link(temporary, final)  # atomic, and fails if final exists
+    except FileExistsError:
+        raise LogPathError(f"{final}: appeared while this command ran; the new file was kept as {temporary}") from None
+    except OSError:  # a file system without hard links: rename, after a last check
+        if final.exists():
+            raise LogPathError(f"{final}: appeared while this command ran; kept as {temporary}") from None
+        os.rename(temporary, final)
+        return
+    temporary.unlink()
+
+
+@contextlib.contextmanager
+def replacing(path: Path, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` to write; on success it is published in place of
+    ``path``; on failure it is removed and ``path`` is untouched."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield temporary
+        publish(temporary, path, force)
+    except BaseException as exc:
+        temporary.unlink(missing_ok=True)
+        if isinstance(exc, OSError) and not isinstance(exc, LogPathError):
+            raise OutputWriteError(f"{path}: could not be written ({exc.strerror or exc})") from None
+        raise
+
+
+def write_text(path: Path, text: str, force: bool = False) -> Path:
+    with replacing(path, force) as temporary:
+        temporary.write_text(text)
+    return path
+
+
+@contextlib.contextmanager
+def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path`` to fill; on success it takes the place of ``path``
+    (an existing one, with force, is removed only then); on failure it is removed."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    shutil.rmtree(temporary, ignore_errors=True)
+    temporary.mkdir()
+    try:
+        yield temporary
+        if path.exists():
+            if not force:
+                raise LogPathError(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
+            old = path.with_name(f".{path.name}.{os.getpid()}.old")
+            os.rename(path, old)
+            os.rename(temporary, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(temporary, path)
+    except BaseException as exc:
+        if not (isinstance(exc, LogPathError) and "kept as" in str(exc)):
+            shutil.rmtree(temporary, ignore_errors=True)
+        if isinstance(exc, OSError) and not isinstance(exc, LogPathError):
+            raise OutputWriteError(f"{path}: could not be written ({exc.strerror or exc})") from None
+        raise
+
+
+class Claim:
+    """Holds ``FILE.partial`` for a run: created if need be and locked (flock) until released, so that a
+    second run of the same path is refused while this one writes; its lock dies with the process."""
+
+    def __init__(self, partial: Path, flag: str = "--out"):
+        self.path = partial
+        self.fd = os.open(partial, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self.fd)
+            raise LogPathError(f"{flag} {partial.with_suffix('')}: another run is writing it") from None
+        os.ftruncate(self.fd, 0)
+
+    @staticmethod
+    def free(partial: Path) -> bool:
+        try:
+            fd = os.open(partial, os.O_RDONLY)
+        except OSError:
+            return True
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            return False
+        finally:
+            os.close(fd)
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
 
 
 def default_log_path(scenario_name: str, folder: Path = Path("runs")) -> Path:
@@ -23,25 +206,10 @@ def default_log_path(scenario_name: str, folder: Path = Path("runs")) -> Path:
     stem = f"{scenario_name}-{time.strftime('%Y%m%d-%H%M%S')}"
     path = folder / f"{stem}.mcap"
     n = 1
-    while path.exists():
+    while path.exists() or partial_path(path).exists():
         path = folder / f"{stem}-{n}.mcap"
         n += 1
     return path
-
-
-def check_output_path(path: Path, force: bool) -> None:
-    """Refuse a path in a missing folder, an unwritable folder, or an existing file without force."""
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.exists():
-        raise LogPathError(f"--out {path}: the folder {str(parent)!r} does not exist")
-    if not parent.is_dir():
-        raise LogPathError(f"--out {path}: {str(parent)!r} is not a folder")
-    if path.is_dir():
-        raise LogPathError(f"--out {path}: is a folder, not a file")
-    if not os.access(parent, os.W_OK):
-        raise LogPathError(f"--out {path}: the folder {str(parent)!r} is not writable")
-    if path.exists() and not force:
-        raise LogPathError(f"--out {path}: the file exists; pass --force to overwrite it")
 
 
 def git_commit() -> str:

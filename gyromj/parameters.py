@@ -4,11 +4,14 @@ This module is the one place where numbers live. The MJCF files in ``mjcf/`` hol
 ``gyromj.model`` writes these values into the scene by name, and the tests read them back from the
 compiled ``MjModel``.
 
-Each field states its unit and a source tag, as in ``shared/reference/domain.md``:
+Each field states its unit and a source tag, explained with every group's sources in ``docs/sources.md``:
 
 * ``P``: stated in Koruba, Dziopa & Krzysztofik (2010);
-* ``V``: checked against a retrieved source;
-* ``D``: derived from physics with stated assumptions (domain.md);
+* ``V``: checked against a published source;
+* ``D``: derived from physics with stated assumptions;
+* ``R``: a commonly quoted figure not re-checked against a primary document;
+* ``X``: chosen from a numerical test with MuJoCo;
+* ``calibrated``: fitted to the paper's figures;
 * ``estimate``: an engineering estimate made here; the reason is given.
 
 Axes: z up, x forward, y left. The paper's pitch (about its lateral axis) is a rotation about y here; its
@@ -22,7 +25,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-# 2513.27 rad/s is 24 000 rpm = 400 rev/s, the synchronous speed of a 2-pole motor on 400 Hz (domain.md §1.3).
+# 2513.27 rad/s is 24 000 rpm = 400 rev/s, the synchronous speed of a 2-pole motor on 400 Hz (sources.md).
 SPIN_400_HZ = 2.0 * math.pi * 400.0
 
 
@@ -50,7 +53,8 @@ NonNegative = Annotated[float, Field(ge=0)]
 class Section(BaseModel):
     """A frozen, strictly typed section: unknown keys and wrong types are errors."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    # allow_inf_nan=False: inf and nan are refused by every numeric rule (inf > 0 would pass a gt=0)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -61,21 +65,21 @@ class Section(BaseModel):
 class Vehicle(Section):
     """The carrier: a sprung body (heave, pitch, roll) on four suspension corners with point-follower tyres."""
 
-    speed: float = q(0.0, "m/s", "V_p; scenario setting (domain.md §3.2: 5-15 m/s cross-country)", ge=0)
-    sprung_mass: float = q(10000.0, "kg", "D: half-car of domain.md §3.3", gt=0)
-    pitch_inertia: float = q(2.0e4, "kg m^2", "D: half-car of domain.md §3.3", gt=0)
+    speed: float = q(0.0, "m/s", "V_p; scenario setting (sources.md §6: 5-15 m/s cross-country)", ge=0)
+    sprung_mass: float = q(10000.0, "kg", "D: half-car of sources.md §6", gt=0)
+    pitch_inertia: float = q(2.0e4, "kg m^2", "D: half-car of sources.md §6", gt=0)
     roll_inertia: float = q(6.0e3, "kg m^2", "estimate: 10 t box 2.4 m wide, 1.5 m high", gt=0)
     yaw_inertia: float = q(2.2e4, "kg m^2", "estimate: slightly above the pitch inertia", gt=0)
-    wheelbase: float = q(4.0, "m", "D: half-car of domain.md §3.3", gt=0)
+    wheelbase: float = q(4.0, "m", "D: half-car of sources.md §6", gt=0)
     track: float = q(2.0, "m", "estimate: 2.5 m wide military truck", gt=0)
     cg_height: float = q(1.3, "m", "estimate: sprung-mass centre above the road at rest", gt=0)
     wheel_radius: float = q(0.55, "m", "estimate: 1.1 m military truck tyre", gt=0)
-    unsprung_mass: float = q(300.0, "kg", "D: 600 kg per axle, domain.md §3.3", gt=0)
+    unsprung_mass: float = q(300.0, "kg", "D: 600 kg per axle, sources.md §6", gt=0)
     unsprung_inertia: list[Positive] = qv([35.0, 45.0, 35.0], "kg m^2", "estimate: wheel and hub, principal")
-    suspension_stiffness: float = q(2.0e5, "N/m", "D: 4e5 N/m per axle, domain.md §3.3", gt=0)
-    suspension_damping: float = q(2.0e4, "N s/m", "D: 4e4 N s/m per axle, domain.md §3.3", ge=0)
-    tyre_stiffness: float = q(1.0e6, "N/m", "D: 2e6 N/m per axle, domain.md §3.3", gt=0)
-    tyre_damping: float = q(0.0, "N s/m", "D: the half-car of domain.md §3.3 has none", ge=0)
+    suspension_stiffness: float = q(2.0e5, "N/m", "D: 4e5 N/m per axle, sources.md §6", gt=0)
+    suspension_damping: float = q(2.0e4, "N s/m", "D: 4e4 N s/m per axle, sources.md §6", ge=0)
+    tyre_stiffness: float = q(1.0e6, "N/m", "D: 2e6 N/m per axle, sources.md §6", gt=0)
+    tyre_damping: float = q(0.0, "N s/m", "D: the half-car of sources.md §6 has none", ge=0)
     pedestal_position: list[float] = qv(
         [-1.2, 0.0, 0.7], "m", "estimate: the pedestal's mount plane on the rear deck, vehicle frame"
     )
@@ -86,7 +90,7 @@ ROAD_CLASSES = ("A", "B", "C", "D", "E", "F", "G", "H")
 
 def iso8608_gd0(road_class: str) -> float:
     """Geometric-mean Gd(n0) of an ISO 8608 class [m^3]: 16e-6 m^3 for A, times 4 per class
-    (V: domain.md §3.1, the class means of ISO 8608:1995)."""
+    (V: sources.md §7, the class means of ISO 8608:1995)."""
     return 16e-6 * 4.0 ** ROAD_CLASSES.index(road_class)
 
 
@@ -109,15 +113,15 @@ class Road(Section):
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
         "E",
         alias="class",
-        description="V: ISO 8608 class (domain.md §3.1); E 'very poor' is the default cross-country road",
+        description="V: ISO 8608 class (sources.md §7); E 'very poor' is the default cross-country road",
         json_schema_extra={"unit": "-"},
     )
     waviness: float = q(2.0, "-", "V: ISO 8608 waviness w (slope spectrum flat for w = 2)", gt=0, le=4)
-    band: list[Positive] = qv([0.011, 2.83], "cycle/m", "R: the usual ISO 8608 band (domain.md §3.1)", n=2)
+    band: list[Positive] = qv([0.011, 2.83], "cycle/m", "R: the usual ISO 8608 band (sources.md §7)", n=2)
     length: float = q(2000.0, "m", "estimate: period of the random profile (longer runs repeat it)", gt=0)
     resolution: float = q(0.01, "m", "estimate: sample spacing of the profile (35 samples per shortest wave)", gt=0)
     coherence_omega: float = q(
-        0.8, "rad/m", "V: Chrono RandomSurfaceTerrain's class-E coherence corner Omega_p (domain.md §3.1)", gt=0
+        0.8, "rad/m", "V: Chrono RandomSurfaceTerrain's class-E coherence corner Omega_p (sources.md §7)", gt=0
     )
     coherence_exponent: float = q(0.5, "-", "V: Chrono's class-E coherence exponent p", ge=0)
     fade_in: float = q(5.0, "m", "estimate: the random profile rises from flat over this distance", ge=0)
@@ -135,20 +139,23 @@ class Pedestal(Section):
     (+-mount_half_length, +-mount_half_width) from the pedestal's centre of mass S_w.
     """
 
-    mass: float = q(400.0, "kg", "D: m_w, box estimate (domain.md §0)", gt=0)
-    tilt_inertia: float = q(40.0, "kg m^2", "D: I_wx, about x (domain.md §0)", gt=0)
-    pitch_inertia: float = q(55.0, "kg m^2", "D: I_wz, about the lateral axis (domain.md §0)", gt=0)
+    mass: float = q(400.0, "kg", "D: m_w, box estimate (sources.md §4)", gt=0)
+    tilt_inertia: float = q(40.0, "kg m^2", "D: I_wx, about x (sources.md §4)", gt=0)
+    pitch_inertia: float = q(55.0, "kg m^2", "D: I_wz, about the lateral axis (sources.md §4)", gt=0)
     yaw_inertia: float = q(60.0, "kg m^2", "estimate: about the vertical axis (not a DOF)", gt=0)
-    mount_half_length: float = q(0.6, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_length: float = q(0.6, "m", "D: a of sources.md §4", gt=0)
     mount_half_width: float = q(
-        0.67, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); domain.md §2: 0.5", gt=0
+        0.67, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); sources.md §4: 0.5", gt=0
     )
     mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
-        [2.19e6] * 4, "N/m", "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (README); domain.md §0: 1.5e5", n=4
+        [2.19e6] * 4,
+        "N/m",
+        "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (README); sources.md §4: 1.5e5",
+        n=4,
     )
     mount_damping: list[NonNegative] = qv(
-        [820.0] * 4, "N s/m", "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (README); domain.md §0: 600", n=4
+        [820.0] * 4, "N s/m", "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (README); sources.md §4: 600", n=4
     )
     com_height: float = q(0.35, "m", "estimate: S_w above the elements' upper ends", gt=0)
     size: list[float] = qv([1.4, 1.2, 0.7], "m", "estimate: visual box (length, width, height)")
@@ -169,7 +176,7 @@ class Turret(Section):
 
     azimuth: float = q(0.0, "rad", "psi_pv, scenario setting (fixed after target lock, paper §1)")
     elevation: float = q(0.5, "rad", "theta_pv, scenario setting (fixed after target lock, paper §1)", ge=0, le=1.4)
-    platform_mass: float = q(350.0, "kg", "estimate: m_pl, with m_pr it gives m_v = 600 kg (domain.md §0)", gt=0)
+    platform_mass: float = q(350.0, "kg", "estimate: m_pl, with m_pr it gives m_v = 600 kg (sources.md §4)", gt=0)
     platform_inertia: list[Positive] = qv(
         [60.0, 70.0, 95.0], "kg m^2", "estimate: principal I_pl about x', y', z' (sums to I_vx ~ 120)"
     )
@@ -182,16 +189,19 @@ class Turret(Section):
     )
     rail_guide_com: list[float] = qv([0.15, 0.0, 0.0], "m", "estimate: CoM of the rails from the trunnion, rail frame")
     rail_guide_size: list[float] = qv([1.7, 0.75, 0.5], "m", "estimate: visual box around the four rails")
-    mount_half_length: float = q(0.5, "m", "D: a of domain.md §2 'Mount parameters'", gt=0)
+    mount_half_length: float = q(0.5, "m", "D: a of sources.md §4", gt=0)
     mount_half_width: float = q(
-        0.37, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); domain.md §2: 0.45", gt=0
+        0.37, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); sources.md §4: 0.45", gt=0
     )
     mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
-        [1.25e6] * 4, "N/m", "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (README); domain.md §0: 1e6", n=4
+        [1.25e6] * 4, "N/m", "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (README); sources.md §4: 1e6", n=4
     )
     mount_damping: list[NonNegative] = qv(
-        [406.0] * 4, "N s/m", "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (README); domain.md §0: 2500", n=4
+        [406.0] * 4,
+        "N s/m",
+        "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (README); sources.md §4: 2500",
+        n=4,
     )
     tgp_position: list[float] = qv(
         [0.0, 0.0, 0.1], "m", "estimate: the gyro platform's centre of rotation in the turret frame (option)"
@@ -201,10 +211,10 @@ class Turret(Section):
 class Missiles(Section):
     """Four missiles on the rails, two each side of the symmetry plane, one above the other (paper §1)."""
 
-    mass: float = q(10.5, "kg", "R: Grom missile (domain.md §2)", gt=0)
-    length: float = q(1.59, "m", "R: Grom missile (domain.md §2)", gt=0)
-    diameter: float = q(0.072, "m", "R: Grom missile (domain.md §2)", gt=0)
-    rail_length: float = q(1.5, "m", "D: launch stroke (domain.md §2)", gt=0)
+    mass: float = q(10.5, "kg", "R: Grom missile (sources.md §5)", gt=0)
+    length: float = q(1.59, "m", "R: Grom missile (sources.md §5)", gt=0)
+    diameter: float = q(0.072, "m", "R: Grom missile (sources.md §5)", gt=0)
+    rail_length: float = q(1.5, "m", "D: launch stroke (sources.md §5)", gt=0)
     rail_offset_y: float = q(0.25, "m", "estimate: rails at y = +-offset from the symmetry plane", gt=0)
     rail_offset_z: float = q(0.15, "m", "estimate: upper/lower rail at z = +-offset in the rail frame", gt=0)
     rear_x: float = q(-0.6, "m", "estimate: missile's rear end at rest, rail frame, from the trunnion")
@@ -213,16 +223,16 @@ class Missiles(Section):
     # 4 lower right (left = +y).
     launch_count: int = q(0, "-", "scenario setting: missiles fired (0: no salvo)", ge=0, le=4)
     first_launch: float = q(2.0, "s", "scenario setting: time of the first latch release", ge=0)
-    launch_interval: float = q(1.5, "s", "D: 1.5 s between launches (domain.md §2, an assumption)", gt=0)
+    launch_interval: float = q(1.5, "s", "D: 1.5 s between launches (sources.md §5, an assumption)", gt=0)
     launch_order: list[int] = qv([1, 4, 2, 3], "-", "estimate: alternate sides, diagonals first", n=4)
-    thrust: float = q(2744.0, "N", "D: 10.5 kg to 28 m/s over 1.5 m, 261 m/s^2 (domain.md §2)", gt=0)
+    thrust: float = q(2744.0, "N", "D: 10.5 kg to 28 m/s over 1.5 m, 261 m/s^2 (sources.md §5)", gt=0)
     thrust_rise_time: float = q(0.005, "s", "estimate: ejection-motor ignition, linear rise", ge=0)
     burn_time: float = q(0.15, "s", "estimate: the ejection motor burns out after the missile leaves the rail", gt=0)
-    rail_friction: float = q(0.15, "-", "D: rail friction coefficient mu, 0.1-0.2 (domain.md §2)", ge=0, le=1)
+    rail_friction: float = q(0.15, "-", "D: rail friction coefficient mu, 0.1-0.2 (sources.md §5)", ge=0, le=1)
     blast_fraction: float = q(
-        0.0, "-", "D: exhaust force on the rail guide as a fraction of thrust, 0.1-0.3 (domain.md §2)", ge=0, le=1
+        0.0, "-", "D: exhaust force on the rail guide as a fraction of thrust, 0.1-0.3 (sources.md §5)", ge=0, le=1
     )
-    blast_duration: float = q(0.1, "s", "D: duration of the exhaust impingement, ~0.1 s (domain.md §2)", gt=0)
+    blast_duration: float = q(0.1, "s", "D: duration of the exhaust impingement, ~0.1 s (sources.md §5)", gt=0)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -233,19 +243,19 @@ class Missiles(Section):
 class Gyro(Section):
     """One two-axis gimballed gyroscope: rotor, inner frame (housing), outer frame, torquers, spin motor."""
 
-    rotor_mass: float = q(0.5, "kg", "D: solid disc, r = 30 mm (domain.md §1.3)", gt=0)
-    rotor_polar_inertia: float = q(2.25e-4, "kg m^2", "D: J_go = m r^2 / 2 (domain.md §1.3)", gt=0)
-    rotor_equatorial_inertia: float = q(1.2e-4, "kg m^2", "D: J_gk = m r^2 / 4 + m h^2 / 12 (domain.md §1.3)", gt=0)
-    rotor_radius: float = q(0.03, "m", "D: domain.md §1.3 (visual)", gt=0)
-    spin_rate: float = q(SPIN_400_HZ, "rad/s", "D: n_g, 24 000 rpm, 2-pole motor on 400 Hz (domain.md §1.3)", gt=0)
-    inner_frame_mass: float = q(0.25, "kg", "D: housing 0.2-0.3 kg (domain.md §0)", gt=0)
-    inner_frame_inertia: list[Positive] = qv([2.0e-4] * 3, "kg m^2", "D: 1e-4 - 3e-4 (domain.md §0)")
-    outer_frame_mass: float = q(0.3, "kg", "D: domain.md §0", gt=0)
-    outer_frame_inertia: list[Positive] = qv([3.5e-4] * 3, "kg m^2", "D: 3e-4 - 4e-4 (domain.md §0)")
-    gimbal_damping: float = q(1.0e-3, "N m s/rad", "D: gimbal-bearing viscous damping (domain.md §0)", ge=0)
+    rotor_mass: float = q(0.5, "kg", "D: solid disc, r = 30 mm (sources.md §2)", gt=0)
+    rotor_polar_inertia: float = q(2.25e-4, "kg m^2", "D: J_go = m r^2 / 2 (sources.md §2)", gt=0)
+    rotor_equatorial_inertia: float = q(1.2e-4, "kg m^2", "D: J_gk = m r^2 / 4 + m h^2 / 12 (sources.md §2)", gt=0)
+    rotor_radius: float = q(0.03, "m", "D: sources.md §2 (visual)", gt=0)
+    spin_rate: float = q(SPIN_400_HZ, "rad/s", "D: n_g, 24 000 rpm, 2-pole motor on 400 Hz (sources.md §2)", gt=0)
+    inner_frame_mass: float = q(0.25, "kg", "D: housing 0.2-0.3 kg (sources.md §2)", gt=0)
+    inner_frame_inertia: list[Positive] = qv([2.0e-4] * 3, "kg m^2", "D: 1e-4 - 3e-4 (sources.md §2)")
+    outer_frame_mass: float = q(0.3, "kg", "D: sources.md §2", gt=0)
+    outer_frame_inertia: list[Positive] = qv([3.5e-4] * 3, "kg m^2", "D: 3e-4 - 4e-4 (sources.md §2)")
+    gimbal_damping: float = q(1.0e-3, "N m s/rad", "D: gimbal-bearing viscous damping (sources.md §2)", ge=0)
     gimbal_friction: float = q(1.0e-4, "N m", "estimate: Coulomb bearing friction, 1/5000 of the torquer limit", ge=0)
     gimbal_range: float = q(0.35, "rad", "estimate: stops at +-20 deg", gt=0, le=1.5)
-    torquer_limit: float = q(0.5, "N m", "V: Koruba group's gyro torque limit (domain.md §1.2)", gt=0)
+    torquer_limit: float = q(0.5, "N m", "V: Koruba group's gyro torque limit (sources.md §2)", gt=0)
     spin_motor_gain: float = q(5.0e-3, "N m s/rad", "estimate: speed loop, time constant J_go/gain = 45 ms", gt=0)
     spin_motor_limit: float = q(0.05, "N m", "estimate: small hysteresis motor", gt=0)
 
@@ -254,22 +264,22 @@ class Platform(Section):
     """The three-axis gyro platform (TGP): outer frame (yaw), inner frame (pitch), platform (roll)."""
 
     mount: Literal["pedestal", "turret"] = q("pedestal", "-", "P: on the pedestal (paper §3); turret as an option")
-    outer_frame_mass: float = q(5.0, "kg", "D: 4-6 kg (domain.md §0)", gt=0)
-    outer_frame_inertia: list[Positive] = qv([0.18, 0.18, 0.22], "kg m^2", "D: 0.12-0.25 (domain.md §0)")
-    inner_frame_mass: float = q(3.5, "kg", "D: 3-4 kg (domain.md §0)", gt=0)
-    inner_frame_inertia: list[Positive] = qv([0.10, 0.09, 0.12], "kg m^2", "D: 0.08-0.12 (domain.md §0)")
-    mass: float = q(8.0, "kg", "D: platform deck with sensors (domain.md §1.4)", gt=0)
-    inertia: list[Positive] = qv([0.06, 0.06, 0.10], "kg m^2", "D: box estimate (domain.md §1.4)")
+    outer_frame_mass: float = q(5.0, "kg", "D: 4-6 kg (sources.md §3)", gt=0)
+    outer_frame_inertia: list[Positive] = qv([0.18, 0.18, 0.22], "kg m^2", "D: 0.12-0.25 (sources.md §3)")
+    inner_frame_mass: float = q(3.5, "kg", "D: 3-4 kg (sources.md §3)", gt=0)
+    inner_frame_inertia: list[Positive] = qv([0.10, 0.09, 0.12], "kg m^2", "D: 0.08-0.12 (sources.md §3)")
+    mass: float = q(8.0, "kg", "D: platform deck with sensors (sources.md §3)", gt=0)
+    inertia: list[Positive] = qv([0.06, 0.06, 0.10], "kg m^2", "D: box estimate (sources.md §3)")
     imbalance: float = q(2.0e-3, "m", "estimate: l_p, platform CoM below the centre of rotation", ge=0)
     payload_mass: float = q(10.0, "kg", "estimate: the instrument payload ('independent observation base')", gt=0)
     payload_inertia: list[Positive] = qv([0.071, 0.071, 0.104], "kg m^2", "D: 0.25 x 0.25 x 0.15 m box of 10 kg")
     payload_position: list[float] = qv([0.0, 0.0, 0.0], "m", "estimate: balanced, CoM at the centre of rotation")
     gyro1_position: list[float] = qv([0.0, 0.09, 0.0], "m", "estimate: gyro 1 centre, platform frame (|.| = l_g1p)")
     gyro2_position: list[float] = qv([0.0, -0.09, 0.0], "m", "estimate: gyro 2 centre, platform frame (|.| = l_g2p)")
-    bearing_damping: float = q(0.05, "N m s/rad", "D: platform-bearing viscous damping (domain.md §0)", ge=0)
-    bearing_friction: float = q(0.1, "N m", "D: M_r, bearing and cable friction 0.1-1 N m (domain.md §1.3)", ge=0)
+    bearing_damping: float = q(0.05, "N m s/rad", "D: platform-bearing viscous damping (sources.md §3)", ge=0)
+    bearing_friction: float = q(0.1, "N m", "D: M_r, bearing and cable friction 0.1-1 N m (sources.md §3)", ge=0)
     tilt_range: float = q(0.5, "rad", "estimate: pitch and roll stops at +-29 deg; yaw is unlimited", gt=0, le=1.5)
-    motor_limit: float = q(5.0, "N m", "D: platform unloading motor +-5 N m (domain.md §0)", gt=0)
+    motor_limit: float = q(5.0, "N m", "D: platform unloading motor +-5 N m (sources.md §3)", gt=0)
     initial_angles: list[float] = qv(
         [0.0, 0.0, 0.0],
         "rad",
@@ -305,7 +315,7 @@ class Excitation(Section):
     pitch_acc_std: float = q(11.5348, "rad/s^2", "P: the paper's pedestal pitch figure (§3)", ge=0)
     tilt_acc_std: float = q(7.9355, "rad/s^2", "P: the paper's pedestal tilt figure (§3)", ge=0)
     band: list[Positive] = qv(
-        [4.0, 16.0], "Hz", "estimate: the mount and wheel-hop band (domain.md §2, 8-15 Hz) widened", n=2
+        [4.0, 16.0], "Hz", "estimate: the mount and wheel-hop band (sources.md §4, 8-15 Hz) widened", n=2
     )
     components: int = q(40, "-", "sinusoids per axis", ge=1, le=1000)
     tracking_frequency: float = q(
@@ -392,8 +402,8 @@ class Sim(Section):
     """Integrator, physics step and control period."""
 
     integrator: Literal["RK4", "implicit"] = q(
-        "RK4", "-", "X: Euler and implicitfast diverge on gimballed rotors (domain.md §5.2)"
+        "RK4", "-", "X: Euler and implicitfast diverge on gimballed rotors (sources.md §8)"
     )
-    timestep: float = q(1.0e-4, "s", "X: h*omega_nut <= 0.2 for 200-300 Hz nutation (domain.md §5.2)", gt=0, le=1e-2)
+    timestep: float = q(1.0e-4, "s", "X: h*omega_nut <= 0.2 for 200-300 Hz nutation (sources.md §8)", gt=0, le=1e-2)
     ctrl_dt: float = q(1.0e-3, "s", "control period, a whole multiple of the timestep (zero-order hold)", gt=0)
     progress: bool = q(True, "-", "show progress on stderr for runs longer than a few seconds of wall time")

@@ -115,15 +115,15 @@ CLAIMS = [
         "statement",
         lambda r: r["release-optimized"]["settling_time_s"],
         "s (optimized)",
-        lambda v: "yes" if v < 5.0 else "no",
+        lambda v: "yes" if v is not None and v < 5.0 else "no (not settled within the run)",
         ["release-optimized"],
     ),  # fmt: skip
     Claim(
         "Figs. 13–14: with the initial weights the platform does not settle within the run",
         "statement",
-        lambda r: r["release-initial"]["platform_rms_error_rad"] * 1e3,
-        "mrad rms (initial)",
-        lambda v: "consistent",
+        lambda r: r["release-initial"]["settling_time_s"],
+        "s to settle to 2 % (initial)",
+        lambda v: "yes" if v is None else f"no (settled at {v:.3f} s)",
         ["release-initial"],
     ),  # fmt: skip
     Claim(
@@ -283,14 +283,15 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
             continue
         value = c.ours(results)
         moved = ""
-        if all(s in halved for s in c.studies):
+        if all(s in halved for s in c.studies) and value is not None and c.ours(halved) is not None:
             other = c.ours(halved)
             change = (other - value) / value if value else 0.0
             moved = f"{100 * change:+.3f} %" + (" **⚑ > 2 %**" if abs(change) > MOVES_FLAG else "")
         elif c.studies == ["compare"]:
             moved = "(linear models: no physics step)"
         cmd = " ; ".join(f"`{commands[s]}`" for s in c.studies)
-        lines.append(f"| {c.claim} | {c.paper} | {value:.4g} {c.unit} | {c.verdict(value)} | {cmd} | {moved} |")
+        shown = "none (not settled)" if value is None else f"{value:.4g} {c.unit}"
+        lines.append(f"| {c.claim} | {c.paper} | {shown} | {c.verdict(value)} | {cmd} | {moved} |")
     if failures:
         lines += ["", "Failed: " + ", ".join(failures) + " (see console/)."]
     lines += ["", "## Figures", ""]
@@ -306,16 +307,23 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="gyromj reproduce", description=__doc__,
+    from gyromj.cli import Parser
+
+    parser = Parser(prog="gyromj reproduce", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--out", required=True, metavar="DIR")
     parser.add_argument("--quick", action="store_true", help="shortened studies (tests)")
     parser.add_argument("--workers", type=int, default=2, help="studies run at once (default 2)")
+    parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
     args = parser.parse_args(argv)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        print(f"gyromj reproduce: --out {out}: exists and is not a folder", file=sys.stderr)
-        return 2
-    report = reproduce(out, quick=args.quick, workers=args.workers)
-    print(f"report written to {report}")
+    from gyromj.outputs import check_folder, replacing_folder
+
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    out = check_folder(Path(args.out), "--out", args.force).resolve()
+    with replacing_folder(out, args.force) as folder:
+        report = reproduce(folder, quick=args.quick, workers=args.workers)
+        for text in [report, *folder.glob("summaries/*.json")]:  # the studies' own paths, as they will be
+            text.write_text(text.read_text().replace(str(folder.resolve()), str(out)))
+    print(f"report written to {out / report.name}")
     return 0

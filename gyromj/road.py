@@ -8,11 +8,11 @@ Profiles:
 
 * ``flat``; ``bump``: one cosine bump across both tracks; ``washboard``: a sinusoidal corrugation across
   both tracks (deterministic, for tests);
-* ``iso8608``: a random profile per ISO 8608 by harmonic superposition (domain.md §3.1),
+* ``iso8608``: a random profile per ISO 8608 by harmonic superposition (docs/sources.md §7),
   z(x) = sum_k sqrt(2 Gd(n_k) dn) cos(2 pi n_k x + phi_k), on the frequencies n_k = k / length inside the
   band, with phases phi_k uniform from the seed. The sum is taken once, by an inverse FFT onto a grid of
   ``resolution`` spacing, and read back by linear interpolation; the profile is periodic with period
-  ``length``. Gd(n0) is the class's geometric mean (not its upper limit, see domain.md §3.1's pitfall).
+  ``length``. Gd(n0) is the class's geometric mean (not its upper limit, see docs/sources.md §7).
 
 The two tracks are correlated: with c(n) = (1 + (2 pi n B / Omega_p)^w)^-p the coherence model of
 Project Chrono's RandomSurfaceTerrain (B the track, w the waviness), the right track's harmonic k is

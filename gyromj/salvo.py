@@ -1,4 +1,4 @@
-"""The salvo: soft launch of the four missiles from their rails (paper §3, domain.md §2).
+"""The salvo: soft launch of the four missiles from their rails (paper §3, docs/sources.md §5).
 
 Each missile rides its rail on a slide joint and is held at the rear by its latch, a joint equality.
 At its launch time (``missiles.first_launch`` + k ``launch_interval``, in ``launch_order``) the latch is

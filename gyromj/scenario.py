@@ -8,6 +8,7 @@ the default of ``gyromj.parameters``. ``--set key=value`` overrides any field by
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -34,11 +35,20 @@ from gyromj.parameters import (
     q,
 )
 
+MAX_ROAD_SAMPLES = 2e7  # 2 tracks of doubles and their spectra: about 1 GB at the limit
+MIN_WELCH_SAMPLES, MAX_WELCH_SAMPLES = 16, 1e6
+MAX_EXCITATION_SAMPLES = 5e7  # doubles: 400 MB at the limit
+
 
 class Scenario(Section):
     """A complete, validated run description."""
 
-    name: str = q("unnamed", "-", "scenario name")
+    name: str = q(
+        "unnamed",
+        "-",
+        "scenario name: letters, digits, '-', '_' and '.', starting with a letter or digit (it names files)",
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
+    )
     description: str = q("", "-", "one line shown by `gyromj scenarios`")
     duration: float = q(2.0, "s", "simulated time", gt=0)
     seed: int = q(0, "-", "seed of every random choice in the run", ge=0)
@@ -79,6 +89,30 @@ class Scenario(Section):
             raise ValueError(
                 f"missiles.launch_order must list the missiles 1, 2, 3, 4 once each, got {self.missiles.launch_order}"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _sizes_fit_in_memory(self) -> Scenario:
+        # Arrays sized by the parameters, refused here rather than failing with a MemoryError later.
+        samples = self.road.length / self.road.resolution
+        if self.road.profile == "iso8608" and samples > MAX_ROAD_SAMPLES:
+            raise ValueError(
+                f"road.length / road.resolution must be at most {MAX_ROAD_SAMPLES:.0e} samples (the road's grid), "
+                f"got {self.road.length:g} / {self.road.resolution:g} = {samples:.3g}"
+            )
+        segment = self.study.welch_segment / self.sim.ctrl_dt
+        if not MIN_WELCH_SAMPLES <= segment <= MAX_WELCH_SAMPLES:
+            raise ValueError(
+                f"study.welch_segment must span {MIN_WELCH_SAMPLES} to {MAX_WELCH_SAMPLES:.0e} control periods "
+                f"(sim.ctrl_dt = {self.sim.ctrl_dt:g} s), got {self.study.welch_segment:g} s = {segment:.3g}"
+            )
+        if self.excitation.kind == "pedestal":
+            size = self.excitation.components * self.duration / self.sim.ctrl_dt
+            if size > MAX_EXCITATION_SAMPLES:
+                raise ValueError(
+                    f"excitation.components x duration / sim.ctrl_dt must be at most {MAX_EXCITATION_SAMPLES:.0e} "
+                    f"(the synthetic excitation's table), got {size:.3g}"
+                )
         return self
 
     @property
@@ -140,9 +174,13 @@ def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str,
     """Load, override and validate a scenario; raise ConfigError with one clear line on bad input."""
     path = resolve_path(name_or_path)
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"scenario file {str(path)!r} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    except OSError as exc:
+        raise ConfigError(f"scenario file {str(path)!r} cannot be read ({exc.strerror})") from None
     raw.setdefault("name", path.stem)
     weights = raw.get("control", {}).get("weights") if isinstance(raw.get("control"), dict) else None
     if isinstance(weights, str) and weights not in ("initial", "optimized") and not Path(weights).is_absolute():
@@ -154,10 +192,20 @@ def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str,
         beside = path.parent / recording  # so is a recorded excitation
         if beside.is_file():
             raw["excitation"]["recording"] = str(beside)
+    given = {}
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(raw, key, value)
-    return validate(raw, source=str(path))
+        given[key] = item
+    try:
+        return validate(raw, source=str(path))
+    except ConfigError as exc:
+        # name the --set that gave the bad value, not the scenario file
+        message = str(exc).removeprefix(f"{path}: ")
+        named = [item for key, item in given.items() if re.search(rf"(^|[\s'(]){re.escape(key)}([\s',)]|$)", message)]
+        if named:
+            raise ConfigError(f"--set {', --set '.join(named)}: {message}") from None
+        raise
 
 
 def validate(raw: dict[str, Any], source: str = "scenario") -> Scenario:
@@ -206,6 +254,18 @@ def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def field_info(dotted: str):
+    """The pydantic field of a dotted key of the parameter set (aliases such as road.class too)."""
+    model: type[BaseModel] = Scenario
+    *sections, name = dotted.split(".")
+    for part in sections:
+        model = model.model_fields[part].annotation
+    for key, info in model.model_fields.items():
+        if name in (key, info.alias):
+            return info
+    raise KeyError(dotted)
+
+
 def _field_info(loc: tuple[Any, ...]) -> tuple[type[BaseModel] | None, Any]:
     """The model that owns the last element of loc, and that field's info (None if unknown)."""
     model: type[BaseModel] = Scenario
@@ -239,5 +299,7 @@ def _describe(exc: ValidationError) -> str:
     if isinstance(value, float) and not math.isfinite(value):
         shown = str(value)
     rule = str(err["msg"]).replace("Input should be", "must be").replace("List should", "must")
+    if err["type"] == "string_pattern_mismatch" and info is not None:
+        rule = f"must be a {info.description}"
     why = f" ({info.description})" if err["type"] == "literal_error" and info is not None else ""
     return f"{dotted} {rule}{unit}, got {shown}{why}"

@@ -35,7 +35,7 @@ PAPER_LAUNCHER_SIGMA = {
     "turret_pitch": 28.0760,
     "turret_tilt": 53.9298,
 }
-ISOLATION_FREQUENCIES = (1, 2, 5, 10, 20)  # Hz, the reported points (domain.md §4.1)
+ISOLATION_FREQUENCIES = (1, 2, 5, 10, 20)  # Hz, the reported points (docs/sources.md §8)
 CURVE_MAX_HZ = 50.0
 
 

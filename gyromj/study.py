@@ -100,7 +100,7 @@ def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bo
         raise Interrupted("stopped before its run began: nothing was written")
     if log is not None:
         state = "interrupted" if summary.interrupted else "complete"
-        summary = summary.with_log(LogRecord(log_path, state))
+        summary = summary.with_log(LogRecord(str(log.destination(state)), state))
         log.close(summary.to_dict(), state=state)
     return summary
 
@@ -309,6 +309,6 @@ def run_study(
         recorder.save()
     if primary_log is not None:
         state = "interrupted" if summary.interrupted else "complete"
-        summary = summary.with_log(LogRecord(str(primary_log.path), state))
+        summary = summary.with_log(LogRecord(str(primary_log.destination(state)), state))
         primary_log.close(summary.to_dict(), state=state)
     return summary

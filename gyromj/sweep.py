@@ -29,6 +29,7 @@ from gyromj.errors import ConfigError
 from gyromj.scenario import Scenario, load
 
 RESULTS = "results.csv"
+MANIFEST = "sweep.json"  # the plan's run ids: a folder resumes only the sweep it holds
 FIRST_COLUMNS = ["run_id", "status", "seed", "wall_time_s", "error"]
 
 
@@ -179,6 +180,30 @@ def write_table(out: Path, grid_keys: list[str]) -> Path:
     return table
 
 
+def check_sweep_folder(out: Path, runs: list[SweepRun]) -> Path:
+    """The sweep's folder, before any work: new (its parent writable), or the folder of this same sweep
+    (resumed). A folder holding anything else is refused: a sweep never writes over other files."""
+    from gyromj.outputs import LogPathError, check_folder
+
+    if not out.exists():
+        return check_folder(out, "--out")
+    if not out.is_dir():
+        raise LogPathError(f"--out {out}: exists and is a file, not a folder")
+    manifest = out / MANIFEST
+    ids = sorted(r.run_id for r in runs)
+    if manifest.is_file():
+        try:
+            held = json.loads(manifest.read_text())["run_ids"]
+        except (ValueError, KeyError, TypeError):
+            held = None
+        if held == ids:
+            return out
+        raise LogPathError(f"--out {out}: holds another sweep (other grid, seeds or overrides); choose a new folder")
+    if any(out.iterdir()):
+        raise LogPathError(f"--out {out}: the folder exists and is not a sweep's; choose a new folder")
+    return out
+
+
 def sweep(
     runs: list[SweepRun], grid_keys: list[str], out: Path, executor, logs: bool, show: bool = True, stop=None
 ) -> dict:
@@ -186,6 +211,11 @@ def sweep(
 
     stop(): polled while runs are pending; True cancels the rest (their records are not written)."""
     (out / "runs").mkdir(parents=True, exist_ok=True)
+    manifest = out / MANIFEST
+    if not manifest.exists():
+        from gyromj.outputs import write_text
+
+        write_text(manifest, json.dumps({"run_ids": sorted(r.run_id for r in runs)}) + "\n")
     if logs:
         (out / "logs").mkdir(exist_ok=True)
     done = {rid for rid, r in read_records(out).items() if r["status"] == "ok"}

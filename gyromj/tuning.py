@@ -63,7 +63,7 @@ class Trial:
     cost: float
     itae: float
     excess: float
-    settling_time_s: float | None  # None: no initial displacement to settle from
+    settling_time_s: float | None  # None: not settled, or no initial displacement to settle from
 
 
 @dataclass
@@ -151,7 +151,7 @@ def tune(
     )
 
 
-def write_weights(result: TuneResult, path: Path, scenario: Scenario, note: str = "") -> None:
+def write_weights(result: TuneResult, path: Path, scenario: Scenario, note: str = "", force: bool = False) -> None:
     """A weights file that scenarios name with control.weights (q: 14 diagonal entries, r: 7)."""
     lines = [
         f"# LQR weights found by `gyromj tune {scenario.name}` ({result.evaluations} evaluations).",
@@ -166,7 +166,9 @@ def write_weights(result: TuneResult, path: Path, scenario: Scenario, note: str 
         lines.append(f"# {note}")
     lines.append("q = [" + ", ".join(f"{v:.9g}" for v in np.diag(result.q)) + "]")
     lines.append("r = [" + ", ".join(f"{v:.9g}" for v in np.diag(result.r)) + "]")
-    path.write_text("\n".join(lines) + "\n")
+    from gyromj.outputs import write_text
+
+    write_text(path, "\n".join(lines) + "\n", force)
 
 
 __all__ = ["tune", "evaluate", "write_weights", "scaled_weights", "GROUPS"]

@@ -1,9 +1,17 @@
 """Fixtures shared by the tests (helpers live in helpers.py)."""
 
 import os
+import tempfile
 
 import numpy as np
 import pytest
+from hypothesis import configuration, settings
+
+# Hypothesis keeps its files in a folder of its own, not the checkout's .hypothesis/, and no example
+# database: every run draws afresh (each test's examples are few, and reproducible by its seed output).
+configuration.set_hypothesis_home_dir(tempfile.mkdtemp(prefix="gyromj-hypothesis-"))
+settings.register_profile("gyromj", database=None, print_blob=True)
+settings.load_profile("gyromj")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -71,6 +71,8 @@ def test_summaries_equal_those_before_the_redesign(command_line_summaries, name)
     before = json.loads((BEFORE / f"{name}.json").read_text())
     after = command_line_summaries[name]
     changed = {}
+    if name == "release":  # the initial weights never settle in 5 s: reported as its length before
+        changed["settling_time_s"] = "null"
     if name == "battlefield-5s":
         # The salvo starts at 20 s: the launcher's window holds no sample in 5 s, and one seed has no
         # spread. The first release reported 0 for each; they are unmeasured now, with the reason.
@@ -78,7 +80,10 @@ def test_summaries_equal_those_before_the_redesign(command_line_summaries, name)
             for axis in ("pitch", "tilt"):
                 key = f"sigma_accel_{body}_{axis}_rad_s2"
                 changed.update({key: "null", f"{key}_spread": "null", f"launcher_per_seed.0.{key}": "null"})
-        assert set(after["unmeasured"]) == {k for k in changed if not k.startswith("launcher_per_seed")}
+        assert set(after["unmeasured"]) == {k for k in changed if not k.startswith("launcher_per_seed")} | {
+            "settling_time_s",  # no initial displacement: null before, and now with its reason
+            "tracking_error_rel",  # no cone
+        }
         assert [launch["state"] for launch in after["launches"]] == ["latched"] * 4  # not fired
     _same(before, after, "", changed)
 
@@ -191,6 +196,8 @@ def _start_battlefield(tmp_path: Path, out: Path) -> subprocess.Popen:
 
 
 def _wait_until_logging(proc: subprocess.Popen, *logs: Path, seconds: float = 0.6) -> None:
+    """Wait until each log (written as FILE.partial while its run goes) holds ``seconds``."""
+    logs = tuple(p.with_name(p.name + ".partial") for p in logs)
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()

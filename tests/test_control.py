@@ -28,9 +28,11 @@ def release_runs():
 def test_release_settles_three_times_faster_with_optimized_weights(release_runs):
     initial, optimized = release_runs["initial"], release_runs["optimized"]
     assert optimized["settled"]
-    # The initial weights leave the platform short of 2 % within the 5 s run (friction holds it), so
-    # their settling time is at least the run's length: the ratio is bounded by it.
-    assert optimized["settling_time_s"] <= initial["settling_time_s"] / 3
+    # The initial weights leave the platform short of 2 % within the 5 s run (friction holds it): their
+    # settling time is unmeasured (null, with the reason), and longer than the run.
+    assert initial["settling_time_s"] is None and not initial["settled"]
+    assert "not settled" in initial["unmeasured"]["settling_time_s"]
+    assert optimized["settling_time_s"] <= initial["sim_time_s"] / 3
     assert all(v == 0.0 for v in optimized["saturation_fraction"].values())
     limits = {"platform": 5.0, "gyro": 0.5}
     for motor, peak in optimized["max_abs_torque_nm"].items():

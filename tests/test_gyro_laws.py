@@ -1,4 +1,4 @@
-"""Each gyroscope against the closed-form laws (domain.md §4.2), with the platform held still.
+"""Each gyroscope against the closed-form laws (docs/sources.md §2), with the platform held still.
 
 H = J_go n_g from the parameter set; inertias about the gimbal axes from the compiled model's
 joint-space inertia matrix.
@@ -37,7 +37,7 @@ def zero_crossing_frequency(t: np.ndarray, x: np.ndarray) -> float:
 @pytest.mark.parametrize("i", [1, 2])
 def test_steady_precession_is_m_over_h(i):
     # Coulomb friction off (it would hold the gimbal still below its breakaway torque); viscous damping
-    # stays: it changes the steady rate to M / (H + c^2 / H), 3e-6 relative here (domain.md §5.5).
+    # stays: it changes the steady rate to M / (H + c^2 / H), 3e-6 relative here.
     scene, gyro = held_gyro(i, f"gyro{i}.gimbal_friction=0")
     m = scene.model
     d = scene.make_data()

@@ -210,11 +210,14 @@ def _start(tmp_path: Path, out: Path, duration: str = "60") -> subprocess.Popen:
 
 
 def _wait_for_data(out: Path, proc: subprocess.Popen, seconds: float = 1.2) -> None:
-    """Wait until the log holds more than ``seconds`` of simulated time (at least one flush)."""
+    """Wait until the log, written as FILE.partial while the run goes, holds more than ``seconds`` of
+    simulated time (at least one flush)."""
     deadline = time.monotonic() + 120
+    partial = out.with_name(out.name + ".partial")
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
-        if out.exists() and out.stat().st_size > 0 and scan(out).duration_s > seconds:
+        assert not out.exists()  # the final name appears only once the log is closed
+        if partial.exists() and partial.stat().st_size > 0 and scan(partial).duration_s > seconds:
             return
         time.sleep(0.3)
     raise AssertionError("no data in the log")
@@ -241,6 +244,8 @@ def test_killed_run_leaves_a_readable_log_that_says_it_was_not_closed(tmp_path):
     _wait_for_data(out, proc, seconds=2.0)
     proc.kill()
     proc.communicate(timeout=30)
+    assert not out.exists()  # never a half-written file under the final name
+    out = out.with_name("killed.mcap.partial")
     info = scan(out)
     assert not info.closed
     assert info.duration_s >= 2.0 and info.message_counts["/platform/state"] > 0

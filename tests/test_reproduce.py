@@ -36,7 +36,9 @@ def test_every_table_row_comes_from_this_runs_summaries(quick):
         if st.halve:
             assert (out / "summaries" / f"{st.key}-halved.json").stat().st_mtime >= start
     for claim, row in zip(CLAIMS, rows):
-        assert f"{claim.ours(summaries):.4g}" in row, claim.claim  # the number in the row is the summary's
+        value = claim.ours(summaries)
+        shown = "none (not settled)" if value is None else f"{value:.4g}"
+        assert shown in row, claim.claim  # the number in the row is the summary's
         assert "`gyromj " in row
     assert f"parameter hash `{parameter_hash()}`" in text
 

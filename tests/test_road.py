@@ -46,7 +46,7 @@ def test_profile_matches_the_class_psd_in_octave_bands(long_road, track):
 
 
 def test_rms_matches_the_class_table(long_road):
-    # domain.md §3.1: sigma^2 = Gd(n0) n0^2 (1/n1 - 1/n2) over the band, 61 mm for class E
+    # ISO 8608 (docs/sources.md §7): sigma^2 = Gd(n0) n0^2 (1/n1 - 1/n2) over the band, 61 mm for class E
     s, road = long_road
     n1, n2 = s.road.band
     expected = np.sqrt(iso8608_gd0("E") * 0.1**2 * (1 / n1 - 1 / n2))

@@ -1,0 +1,212 @@
+"""Generated bad input for every field of the parameter set and bad options of every subcommand: one line
+on stderr, the right exit status, no traceback, and every file already at an output path unchanged.
+
+A few examples per test in the default run (each is a command line run in-process); ``pytest -m slow``
+runs many more.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import gyromj
+from gyromj.cli import EXIT_BAD_INPUT, main
+from gyromj.scenario import field_info
+
+FIELDS = sorted(gyromj.load_scenario("battlefield").flat().items())
+QUICK = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+MANY = settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def call(argv: list[str]) -> tuple[int, str, str]:
+    """Run the command line in-process: (exit status, stdout, stderr); a traceback fails the test."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = main(argv)
+        except SystemExit as exc:  # argparse's own exits (--help, bad options)
+            status = exc.code if isinstance(exc.code, int) else 1
+    return status, out.getvalue(), err.getvalue()
+
+
+def assert_one_line_error(status: int, err: str, expected: int = EXIT_BAD_INPUT) -> None:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert status == expected, err
+    assert len(lines) == 1, err  # one line: the field or file, the rule and the value
+    assert "Traceback" not in err
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, str):
+        return repr(value).replace("'", '"')
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def bad_value(current) -> st.SearchStrategy:
+    """Values of the wrong kind for a field that holds ``current``: always refused."""
+    wrong_type = st.sampled_from(["[1, 2]", "{a = 1}", '"text"']) if not isinstance(current, str) else st.nothing()
+    if isinstance(current, bool):
+        return st.one_of(wrong_type, st.sampled_from(["1", "0.5", '"yes"']))
+    if isinstance(current, (int, float)):
+        non_finite = st.sampled_from(["nan", "inf", "-inf"])
+        return st.one_of(wrong_type, non_finite, st.just("true"))
+    if isinstance(current, list):
+        wrong = st.sampled_from(['"text"', "{a = 1}", "3", "[]", "[nan, 1, 2]", _toml([*current, *current, 1.0])])
+        return wrong
+    return st.sampled_from(["1", "[1]", "2.5", "true"])  # a text field (some are free text: only types are wrong)
+
+
+@st.composite
+def field_and_bad_value(draw):
+    key, current = draw(st.sampled_from(FIELDS))
+    return key, draw(bad_value(current))
+
+
+@st.composite
+def field_and_any_value(draw):
+    """A field and a value of its kind but anywhere in its range: valid or refused, never a crash."""
+    key, current = draw(st.sampled_from(FIELDS))
+    if isinstance(current, bool):
+        value = draw(st.booleans())
+    elif isinstance(current, int):
+        value = draw(st.integers(min_value=-(10**12), max_value=10**12))
+    elif isinstance(current, float):
+        value = draw(st.floats(allow_nan=False, allow_infinity=False, width=64))
+    elif isinstance(current, list):
+        value = draw(
+            st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=len(current), max_size=len(current))
+        )
+    else:
+        value = draw(st.text(max_size=12))
+    return key, _toml(value)
+
+
+def _refused(key: str, value: str) -> None:
+    status, _, err = call(["params", "battlefield", "--set", f"{key}={value}"])
+    assert_one_line_error(status, err)
+    assert f"--set {key}=" in err or key in err  # names the field
+
+
+@QUICK
+@given(field_and_bad_value())
+def test_a_bad_value_of_any_field_is_refused_in_one_line(case):
+    _refused(*case)
+
+
+@QUICK
+@given(field_and_any_value())
+def test_any_value_of_any_field_is_taken_or_refused_in_one_line(case):
+    key, value = case
+    status, out, err = call(["params", "battlefield", "--set", f"{key}={value}"])
+    if status == 0:
+        assert key in out and not err
+    else:
+        assert_one_line_error(status, err)
+
+
+@pytest.mark.slow
+@MANY
+@given(field_and_bad_value())
+def test_many_bad_values(case):
+    _refused(*case)
+
+
+# Options of every subcommand, each with values that cannot be right.
+BAD_OPTIONS = {
+    "run": ["--duration x", "--duration nan", "--duration inf", "--duration -1", "--seed -3", "--seed 1.5",
+            "--signal-rate 0", "--signal-rate nan", "--tf-rate 7", "--tf-rate inf", "--live-port 70000",
+            "--live-port -1", "--live --live-port 80", "--no-log --out x.mcap", "--set nokey", "--set a.b.c=1",
+            "--set pedestal=1", "nosuchscenario", "--out /no/such/folder/x.mcap", "--record-pedestal x.txt"],
+    "params": ["nosuch.toml", "--set duration=", "--set =3"],
+    "linearize": ["--out x.csv", "--out /no/such/x.npz", "release --bode /no/such/dir"],
+    "tune": ["--evaluations 0", "--seeds a,b", "--workers 0", "--duration 0", "rest", "--out x.txt"],
+    "sweep": ["--out s", "--grid x --out s", "--grid vehicle.speed= --out s",
+              "--seeds 0 --grid vehicle.speed=1 --out s", "--grid vehicle.speed=1 --grid vehicle.speed=2 --out s",
+              "--grid vehicle.speed=1 --workers 0 --out s"],
+    "compare": ["--out c --amplitudes 0", "--out c --amplitudes x", "--out c --amplitudes nan",
+                "--out c --amplitudes 9"],
+    "paper-model": ["--set platform.imbalance=-1", "--summary-json /no/such/x.json"],
+    "bench": ["--nope", "nosuchscenario"],
+    "reproduce": ["--workers 0 --out r", "--out /no/such/r"],
+    "info": ["missing.mcap", "notes.txt"],
+    "plot": ["missing.mcap --out p", "notes.txt --out p"],
+    "scenarios": ["extra"],
+}  # fmt: skip
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("not a log\n")
+    return tmp_path
+
+
+@pytest.mark.parametrize("command,options", [(c, o) for c, opts in BAD_OPTIONS.items() for o in opts])
+def test_bad_options_of_every_subcommand_get_one_line(workdir, command, options):
+    status, _, err = call([command, *options.split()])
+    assert_one_line_error(status, err)
+
+
+# Every output path of a command, filled with a file (or folder) of the user's beforehand.
+OUTPUTS = {
+    "run rest --duration 0.05 --out OUT.mcap --summary-json OUT.json --record-pedestal OUT.npz":
+        ["OUT.mcap", "OUT.json", "OUT.npz"],
+    "linearize rest --out OUT.npz": ["OUT.npz"],
+    "paper-model release --summary-json OUT.json": ["OUT.json"],
+    "tune release --duration 0.01 --evaluations 1 --out OUT.toml": ["OUT.toml"],
+    "compare release --duration 0.01 --out OUTDIR": ["OUTDIR/"],
+    "plot LOG --out OUTDIR": ["OUTDIR/"],
+    "sweep rest --grid vehicle.speed=1 --duration 0.01 --out OUTDIR": ["OUTDIR/"],
+    "reproduce --quick --out OUTDIR": ["OUTDIR/"],
+}  # fmt: skip
+
+
+def _fill(path: Path, rng_bytes: bytes) -> dict[Path, bytes]:
+    if str(path).endswith("/") or path.suffix == "":
+        path.mkdir()
+        (path / "mine.txt").write_bytes(rng_bytes)
+        return {path / "mine.txt": rng_bytes}
+    path.write_bytes(rng_bytes)
+    return {path: rng_bytes}
+
+
+@QUICK
+@given(
+    command=st.sampled_from(sorted(OUTPUTS)),
+    content=st.binary(min_size=0, max_size=64),
+    bad=st.sampled_from(["", "--set duration=nan", "--set pedestal.mass=-1", "--set nokey=1"]),
+)
+def test_files_at_output_paths_are_never_touched_without_force(workdir, command, content, bad):
+    for leftover in workdir.iterdir():  # hypothesis reuses the folder between examples
+        if leftover.name != "notes.txt":
+            os.system(f"rm -rf '{leftover}'")
+    argv = command.replace("LOG", "notes.txt").split() + bad.split()
+    before: dict[Path, bytes] = {}
+    for name in OUTPUTS[command]:
+        before.update(_fill(workdir / name.rstrip("/"), content))
+    status, _, err = call(argv)
+    assert status == EXIT_BAD_INPUT, err  # refused: an output exists (or the input is bad), before any work
+    assert "Traceback" not in err and len([x for x in err.splitlines() if x.strip()]) == 1, err
+    for path, data in before.items():
+        assert path.read_bytes() == data
+    assert not list(workdir.glob("*.partial")) and not list(workdir.glob(".*.tmp"))
+
+
+def test_field_info_knows_aliases():
+    assert field_info("road.class").json_schema_extra["unit"] == "-"
