@@ -103,6 +103,9 @@ def design(
     return gains
 
 
+ORIGIN = 1e-6  # rad/s: a pole closer to 0 than this is at the origin (the finite differences' round-off)
+
+
 def describe_poles(poles: np.ndarray, sampled: bool = False, ctrl_dt: float | None = None) -> list[str]:
     """One line per pole (pair): value, natural frequency [Hz] and damping ratio. Sampled poles are
     mapped to the s-plane by s = ln(z) / ctrl_dt first."""
@@ -114,7 +117,10 @@ def describe_poles(poles: np.ndarray, sampled: bool = False, ctrl_dt: float | No
         seen.append(z)
         s = np.log(z) / ctrl_dt if sampled else z
         wn = abs(s)
-        zeta = -s.real / wn if wn > 0 else 1.0
         shown = f"{z.real:+.6f}{z.imag:+.6f}j" if sampled else f"{z.real:+.4g}{z.imag:+.4g}j"
+        if wn < ORIGIN:  # a pole at the origin (to round-off): it has no damping ratio
+            lines.append(f"{shown:>28}  {0.0:10.4g} Hz  at the origin (an integrator: no damping ratio)")
+            continue
+        zeta = -s.real / wn
         lines.append(f"{shown:>28}  {wn / (2 * np.pi):10.4g} Hz  damping {zeta:7.4f}")
     return lines

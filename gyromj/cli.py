@@ -411,6 +411,19 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from gyromj import scenario as scenarios
+    from gyromj.model import build, scene_xml
+    from gyromj.outputs import write_text
+
+    out = _check_file(args.out, "OUT", args, (".xml",))
+    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    scene = build(s)
+    write_text(out, scene_xml(scene), args.force)
+    print(f"scene of {s.name} written to {out} (open it with: python -m mujoco.viewer --mjcf={out})")
+    return 0
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
     from gyromj.model import build
@@ -504,7 +517,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_linearize)
 
     p = sub.add_parser("tune", help="search LQR weights on simulated runs, from the paper's initial ones")
-    scenario_args(p)
+    p.add_argument("scenario", help="bundled scenario name or path of a .toml file (a search runs it many times)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time of each evaluation [s]")
     p.add_argument("--seeds", default="0", metavar="N,N", help="training seeds (default 0)")
     p.add_argument("--evaluations", type=int, default=60, metavar="N", help="most evaluations (default 60)")
@@ -559,6 +573,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
     p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("export-mjcf", help="write the resolved scene (numbers, operating point) as one MJCF file")
+    scenario_args(p)
+    p.add_argument("out", metavar="OUT.xml", help="the MJCF file to write")
+    p.add_argument("--force", action="store_true", help="replace an existing OUT.xml (once the new one is complete)")
+    p.set_defaults(func=cmd_export_mjcf)
 
     p = sub.add_parser("view", help="open MuJoCo's interactive viewer (needs a display)")
     scenario_args(p)

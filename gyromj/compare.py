@@ -9,7 +9,10 @@ run, plus the LQR gains K designed on the engine's linearisation):
 1. ``nonlinear``: the full MuJoCo scene (RK4), the controller called once per control period;
 2. ``engine``: the engine's linearisation at the level operating point (gyromj.controllers.linearize),
    discretised with a zero-order hold at the control period by python-control, u = -K x;
-3. ``paper``: the paper's analytic model (gyromj.paper_model), the same way.
+3. ``paper``: the paper's analytic model (gyromj.paper_model) in the paper's own loop: its gains are
+   designed on its own model (the same weights and design), and it runs at the physics step, since its
+   massless gimbal frames put its nutation near J_go n_g / J_gk (about 750 Hz), beyond what the 1 kHz
+   control period resolves.
 
 Each also runs open loop (all motors off). The linear models know no Coulomb friction and no sensor
 noise, so the comparison switches both off in the nonlinear run too (it compares dynamics, not
@@ -180,8 +183,20 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
     out.mkdir(parents=True, exist_ok=True)
     level = build(comparison_scenario(s, 0.0, closed=True))
     engine = controlled_subsystem(level)
-    gains = PlatformController(level).gains.K if s.control.mode in ("correction", "both") else None
+    controller = PlatformController(level) if s.control.mode in ("correction", "both") else None
+    gains = controller.gains.K if controller is not None else None
     paper = paper_model(s)
+    # The paper's loop as the paper closed it: gains designed on its own model (same weights, same
+    # design), sampled at the physics step: its massless frames put its nutation near J_go n_g / J_gk
+    # (750 Hz), which the 1 kHz control period would alias.
+    fine, ratio = s.sim.timestep, s.steps_per_control
+    paper_gains = None
+    if controller is not None:
+        from gyromj.controllers.feedback import load_weights
+        from gyromj.controllers.lqr import design
+
+        q, r, _ = load_weights(level)
+        paper_gains = design(paper.A, paper.B, q, r, fine, s.control.design).K
     names = engine.state_names
     base = base_joints(level)
     select, offset = base_selection(engine.joints, base)
@@ -197,11 +212,13 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
             case = comparison_scenario(s, amplitude, closed)
             nl = nonlinear_run(case, base)
             t, x_nl = nl["t"], nl["x"]
-            k = gains if closed else None
+            u_fine, w_fine = np.repeat(nl["u_p"], ratio, axis=0), np.repeat(nl["w"], ratio, axis=0)
             runs = {
-                model: linear_run(a, b, e, k, offset, x_nl[0], dt, nl["u_p"], nl["w"])
-                for model, a, b, e in (("engine", engine.A, engine.B, e_engine), ("paper", paper.A, paper.B, e_paper))
-            }
+                "engine": linear_run(engine.A, engine.B, e_engine, gains if closed else None, offset, x_nl[0], dt,
+                                     nl["u_p"], nl["w"]),
+                "paper": linear_run(paper.A, paper.B, e_paper, paper_gains if closed else None, offset, x_nl[0],
+                                    fine, u_fine, w_fine)[::ratio],
+            }  # fmt: skip
             for model, x_lin in runs.items():
                 figures = differences(x_lin, x_nl, t, names)
                 rms[f"{model}_{loop}"][repr(amplitude)] = figures["total_rms_error_rel"]

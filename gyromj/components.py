@@ -102,11 +102,14 @@ class Peaks:
 
 
 class Progress:
-    """One line on stderr every few seconds of wall time."""
+    """A progress line on stderr every few seconds of wall time: rewritten in place on a terminal, one
+    line each time otherwise (a log file)."""
 
     def __init__(self, duration: float, every_s: float = 2.0):
         self.duration, self.every_s = duration, every_s
         self.start_time = self.last = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self.shown = False
 
     def start(self, scene: Scene, data: mujoco.MjData) -> None:
         self.start_time = self.last = time.perf_counter()
@@ -116,12 +119,16 @@ class Progress:
         if now - self.last >= self.every_s:
             self.last = now
             rtf = data.time / max(now - self.start_time, 1e-9)
-            print(
+            line = (
                 f"  t = {data.time:7.3f} / {self.duration:.3f} s ({100 * data.time / self.duration:3.0f} %), "
-                f"{rtf:.2f}x real time",
-                file=sys.stderr,
-                flush=True,
+                f"{rtf:.2f}x real time"
             )
+            print("\r" + line if self.tty else line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
+            self.shown = True
+
+    def end(self) -> None:
+        if self.tty and self.shown:
+            print(file=sys.stderr, flush=True)  # leave the last progress line, end it
 
 
 class CallableController:

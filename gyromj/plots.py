@@ -32,6 +32,35 @@ TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"
 MRAD = 1e3
 
 
+# Beyond this many samples a trace is drawn as its envelope (min and max per column of the figure): a
+# 60 s run at 1 kHz otherwise paints a solid band.
+ENVELOPE_ABOVE = 4000
+
+
+def _trace(ax, t: np.ndarray, y: np.ndarray, style: str = "-", label: str | None = None, **kw) -> None:
+    """y(t), or for long series its envelope per bin plus the bin means."""
+    if len(t) <= ENVELOPE_ABOVE:
+        ax.plot(t, y, style, label=label, **kw)
+        return
+    bins = ENVELOPE_ABOVE // 4
+    edges = np.linspace(0, len(t), bins + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    mid = np.add.reduceat(y, edges[:-1]) / np.diff(edges)
+    tc = np.add.reduceat(t, edges[:-1]) / np.diff(edges)
+    kw.setdefault("lw", 0.8)
+    (line,) = ax.plot(tc, mid, style, label=f"{label} (mean and range per {t[-1] / bins * 1e3:.0f} ms)"
+                      if label else None, **kw)  # fmt: skip
+    ax.fill_between(tc, lo, hi, color=line.get_color(), alpha=0.25, lw=0)
+
+
+def _zoom_window(t: np.ndarray, y: np.ndarray, width: float = 1.0) -> tuple[float, float]:
+    """The width-second window around the largest |y| (where a long run's torques peak)."""
+    k = int(np.argmax(np.abs(y)))
+    start = min(max(t[k] - width / 2, t[0]), max(t[-1] - width, t[0]))
+    return start, start + width
+
+
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -54,9 +83,9 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     p = series["/platform/state"]
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for key, label in (("roll", "φ_p roll"), ("pitch", "ϑ_p pitch"), ("yaw", "ψ_p yaw")):
-        ax[0].plot(p["t"], MRAD * p[key], label=label)
-        ax[1].plot(p["t"], MRAD * p[f"{key}_rate"], label=label)
-    ax[0].set_ylabel("inertial angle [mrad]")
+        _trace(ax[0], p["t"], MRAD * p[key], label=label)
+        _trace(ax[1], p["t"], MRAD * p[f"{key}_rate"], label=label)
+    ax[0].set_ylabel("inertial angle [mrad] (world frame)")
     ax[1].set_ylabel("inertial rate [mrad/s]")
     ax[1].set_xlabel("t [s]")
     ax[0].legend(loc="upper right")
@@ -66,9 +95,9 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     g = series["/gyros/state"]
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for key in ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"):
-        ax[0].plot(g["t"], MRAD * g[key], label=key)
-        ax[1].plot(g["t"], MRAD * g[f"{key}_rate"], label=key)
-    ax[0].set_ylabel("gimbal angle [mrad]")
+        _trace(ax[0], g["t"], MRAD * g[key], label=key)
+        _trace(ax[1], g["t"], MRAD * g[f"{key}_rate"], label=key)
+    ax[0].set_ylabel("gimbal angle [mrad] (joint)")
     ax[1].set_ylabel("gimbal rate [mrad/s]")
     ax[1].set_xlabel("t [s]")
     ax[0].legend(loc="upper right", fontsize=8)
@@ -76,15 +105,25 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     written.append(_save(fig, out_dir / "gyros.png"))
 
     m = series["/motors/torque"]
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    long_run = len(m["t"]) > ENVELOPE_ABOVE
+    rows = 4 if long_run else 2
+    fig, ax = plt.subplots(rows, 1, figsize=(8, 3 * rows), sharex=not long_run)
+    window = _zoom_window(m["t"], m["platform_yaw.applied"]) if long_run else None
     for name in CORRECTION_MOTORS:
         row = 0 if name.startswith("platform") else 1
-        ax[row].plot(m["t"], m[f"{name}.applied"], label=f"{name} applied")
-        if np.any(m[f"{name}.correction"]):
+        _trace(ax[row], m["t"], m[f"{name}.applied"], label=f"{name} applied")
+        if long_run:
+            inside = (m["t"] >= window[0]) & (m["t"] <= window[1])
+            ax[row + 2].plot(m["t"][inside], m[f"{name}.applied"][inside], label=f"{name} applied")
+        elif np.any(m[f"{name}.correction"]):
             ax[row].plot(m["t"], m[f"{name}.correction"], "--", label=f"{name} correction")
     ax[0].set_ylabel("platform motors [N m]")
     ax[1].set_ylabel("gyro torquers [N m]")
-    ax[1].set_xlabel("t [s]")
+    if long_run:
+        ax[2].set_ylabel("platform motors [N m]")
+        ax[3].set_ylabel("gyro torquers [N m]")
+        ax[2].set_title(f"zoom: {window[0]:.2f}-{window[1]:.2f} s, around the largest platform torque", fontsize=9)
+    ax[-1].set_xlabel("t [s]")
     for a in ax:
         a.legend(loc="upper right", fontsize=7)
     ax[0].set_title(f"{title}: correction moments")
@@ -92,22 +131,24 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
 
     summary = {k: json.loads(v) for k, v in info.metadata.get(METADATA_SUMMARY, {}).items()}
     launcher = series["/launcher/state"]
-    fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
-    for col, body in enumerate(("pedestal", "turret")):
-        for row, axis in enumerate(("pitch", "tilt")):
-            values = launcher[f"{body}.{axis}_acc"]
-            ax[row, col].plot(launcher["t"], values, lw=0.6)
-            key = f"sigma_accel_{body}_{axis}_rad_s2"
-            if key in summary:  # the run's own figure: 100 Hz low-pass over the launch window (gyromj.statistics)
-                label = f"σ = {summary[key]:.3g} rad/s² (filtered, launch window)"
-            else:
-                label = f"σ = {np.std(values):.3g} rad/s² (raw)"
-            ax[row, col].set_title(f"{body} {axis}: {label}", fontsize=9)
-            ax[row, col].set_ylabel("angular acceleration [rad/s²]")
-    for a in ax[1]:
-        a.set_xlabel("t [s]")
-    fig.suptitle(f"{title}: launcher inertial angular accelerations")
-    written.append(_save(fig, out_dir / "launcher_accelerations.png"))
+    moves = any(np.any(launcher[f"{b}.{a}_acc"]) for b in ("pedestal", "turret") for a in ("pitch", "tilt"))
+    if moves:  # a fixed base has no launcher motion to draw
+        fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+        for col, body in enumerate(("pedestal", "turret")):
+            for row, axis in enumerate(("pitch", "tilt")):
+                values = launcher[f"{body}.{axis}_acc"]
+                _trace(ax[row, col], launcher["t"], values, lw=0.6)
+                key = f"sigma_accel_{body}_{axis}_rad_s2"
+                if summary.get(key) is not None:  # the run's own figure (gyromj.statistics)
+                    label = f"σ = {summary[key]:.3g} rad/s² (filtered, launch window)"
+                else:
+                    label = f"σ = {np.std(values):.3g} rad/s² (raw, whole log)"
+                ax[row, col].set_title(f"{body} {axis}: {label}", fontsize=9)
+                ax[row, col].set_ylabel("angular acceleration [rad/s²]")
+        for a in ax[1]:
+            a.set_xlabel("t [s]")
+        fig.suptitle(f"{title}: launcher inertial angular accelerations (world frame)")
+        written.append(_save(fig, out_dir / "launcher_accelerations.png"))
 
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(MRAD * p["reference.yaw"], MRAD * p["reference.pitch"], "k--", label="reference")
@@ -120,15 +161,19 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     written.append(_save(fig, out_dir / "platform_path.png"))
     curve = summary.get("isolation_curve_db") or {}
     if curve.get("frequency_hz"):
-        written.append(plot_isolation(curve, title, out_dir / "isolation.png"))
+        mode = summary.get("control_mode")
+        written.append(
+            plot_isolation(curve, title, out_dir / "isolation.png", f"control {mode}" if mode else "control off")
+        )
     return written
 
 
-def plot_isolation(curve: dict, title: str, path: Path) -> Path:
-    """The isolation ratio in dB against frequency, closed loop and (if measured) with control off."""
+def plot_isolation(curve: dict, title: str, path: Path, label: str = "closed loop") -> Path:
+    """The isolation ratio in dB against frequency, of the run (label: its control mode) and, if
+    measured, of its control-off companion."""
     f = np.asarray(curve["frequency_hz"])
     fig, ax = plt.subplots(figsize=(8, 5))
-    ax.semilogx(f, curve["isolation_db"], "o-", ms=3, label="closed loop")
+    ax.semilogx(f, curve["isolation_db"], "o-", ms=3, label=label)
     if curve.get("control_off_db"):
         ax.semilogx(f, curve["control_off_db"], "s--", ms=3, label="control off (same seed)")
     ax.axhline(-20.0, color="k", lw=0.8, ls=":", label="-20 dB")
@@ -182,36 +227,44 @@ def plot_disturbance_rejection(lin, gains, out_dir: Path) -> list[Path]:
 
 
 def plot_compare(trajectories, rms, names, out: Path, validity: float) -> list[Path]:
-    """gyromj compare's figures: each case's platform angles by model, and the error against amplitude."""
+    """gyromj compare's figures: each case's platform angles by model, and the error against amplitude.
+    A model that diverges is drawn until it leaves the others' scale, and labelled so; the axes keep the
+    scale of the nonlinear run and the models that follow it."""
     written = []
     for (amplitude, loop), (t, runs) in trajectories.items():
         fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
         for row, joint in enumerate(("platform_roll", "platform_pitch", "platform_yaw")):
             i = names.index(joint)
+            reference = np.abs(runs["nonlinear"][:, i])
+            scale = max(float(np.nanmax(reference)), 1e-9)
             for model, style in (("nonlinear", "-"), ("engine", "--"), ("paper", ":")):
-                ax[row].plot(t, 1e3 * runs[model][:, i], style, label=model)
+                y = MRAD * runs[model][:, i]
+                off = ~np.isfinite(y) | (np.abs(y) > 5 * MRAD * scale)
+                label = model
+                if off.any():
+                    label += f" (diverges: off scale from t = {t[np.argmax(off)]:.3f} s)"
+                    y = np.where(np.cumsum(off) > 0, np.nan, y)
+                ax[row].plot(t, y, style, label=label)
+            ax[row].set_ylim(-1.5 * MRAD * scale, 1.5 * MRAD * scale)
             ax[row].set_ylabel(f"{joint} [mrad]")
-        ax[0].legend(loc="upper right")
+        ax[0].legend(loc="upper right", fontsize=8)
         ax[-1].set_xlabel("t [s]")
-        ax[0].set_title(f"{loop.replace('_', ' ')}, platform released {amplitude:g} rad off")
+        ax[0].set_title(f"{loop.replace('_', ' ')}, platform released {amplitude:g} rad off (joint angles)")
         path = out / f"trajectories-{loop}-{amplitude:g}.png"
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save(fig, path))
     fig, ax = plt.subplots(figsize=(7, 5))
     for key, values in rms.items():
         amps = sorted(float(a) for a in values)
         kept = [a for a in amps if values[repr(a)] is not None]  # a diverged linear loop has no figure
+        gone = [a for a in amps if values[repr(a)] is None]
+        label = key.replace("_", " ") + (f" (diverged at {', '.join(f'{a:g}' for a in gone)} rad)" if gone else "")
         if kept:
-            ax.loglog(kept, [max(values[repr(a)], 1e-12) for a in kept], "o-", label=key.replace("_", " "))
+            ax.loglog(kept, [max(values[repr(a)], 1e-12) for a in kept], "o-", label=label)
     ax.axhline(validity, color="k", ls=":", lw=0.8, label=f"{100 * validity:g} %")
     ax.set_xlabel("initial displacement [rad]")
     ax.set_ylabel("rms difference / rms signal (angles)")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     path = out / "error_vs_amplitude.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [*written, path]
+    written.append(_save(fig, path))
+    return written

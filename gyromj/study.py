@@ -198,9 +198,9 @@ def merge(s: Scenario, primary: RunSummary, results: Mapping[str, tuple]) -> Run
     return out
 
 
-def _remove_unstarted(paths: list[Path], existing: set[Path]) -> None:
-    """Remove the logs that companions ended during start-up began: new files that hold no simulated
-    time (a companion stopped in time removes its own)."""
+def _remove_unstarted(paths: list[Path], existing: set[Path], even_with_data: bool = False) -> None:
+    """Remove the logs that companions ended during start-up began: new files (never one that existed
+    before the run) that hold no simulated time, or any time with even_with_data."""
     from gyromj.logread import LogReadError, scan
 
     for path in paths:
@@ -208,7 +208,7 @@ def _remove_unstarted(paths: list[Path], existing: set[Path]) -> None:
             if not candidate.exists() or (candidate == path and path in existing):
                 continue
             try:
-                empty = scan(candidate).duration_s == 0.0
+                empty = even_with_data or scan(candidate).duration_s == 0.0
             except (LogReadError, OSError, ValueError):
                 empty = True
             if empty:
@@ -302,7 +302,8 @@ def run_study(
     if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step: no files
         if primary_log is not None:
             primary_log.abort()
-        _remove_unstarted(companion_paths, existing)
+        # a companion may have begun a few steps before it saw the stop: its fresh log goes too
+        _remove_unstarted(companion_paths, existing, even_with_data=True)
         raise Interrupted("interrupted during start-up, before the run began: nothing was written")
     summary = merge(s, summary, results)
     if recorder is not None:

@@ -47,6 +47,10 @@ def _masks() -> tuple[list[np.ndarray], list[np.ndarray]]:
     return q_masks, [motor, ~motor]
 
 
+class _BudgetSpent(Exception):
+    """The search has used its evaluations."""
+
+
 def scaled_weights(q0: np.ndarray, r0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Q, R with each group of the diagonals scaled by 10^p (p: 6 exponents, GROUPS order)."""
     q_masks, r_masks = _masks()
@@ -117,22 +121,31 @@ def tune(
         futures = [executor.submit(evaluate, scenario, q, r, seed) for seed in on]
         return [f.result() for f in futures]
 
+    best_seen = {"cost": math.inf, "p": np.zeros(len(GROUPS))}
+
     def cost(p: np.ndarray) -> float:
+        if len(history) >= max_evaluations:  # the budget counts every evaluation, the start's included
+            raise _BudgetSpent
         q, r = scaled_weights(q0, r0, p)
         total = sum(t.cost for t in trials(q, r, seeds))
         history.append(total)
+        if total < best_seen["cost"]:
+            best_seen.update(cost=total, p=np.array(p, dtype=float))
         progress(f"  evaluation {len(history):3d}: cost {total:.6g}  exponents {np.round(p, 3).tolist()}")
         return total
 
     start = np.zeros(len(GROUPS))
-    initial_cost = cost(start)
-    found = minimize(
-        cost,
-        start,
-        method="Nelder-Mead",
-        options={"maxfev": max_evaluations, "initial_simplex": np.vstack([start, np.eye(len(GROUPS))]), "xatol": 0.02},
-    )
-    best = found.x if found.fun < initial_cost else start
+    cost(start)
+    try:
+        minimize(
+            cost,
+            start,
+            method="Nelder-Mead",
+            options={"initial_simplex": np.vstack([start, np.eye(len(GROUPS))]), "xatol": 0.02},
+        )
+    except _BudgetSpent:
+        pass
+    best = best_seen["p"]
     q, r = scaled_weights(q0, r0, best)
     holdout = holdout_seed if holdout_seed is not None else max(seeds) + 1
     initial, holdout_initial = trials(q0, r0, (seeds[0], holdout))

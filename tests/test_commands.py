@@ -66,3 +66,30 @@ def test_the_repository_refers_to_nothing_outside_it():
         text = path.read_text(errors="replace")
         found += [f"{path.relative_to(REPO)}: {word}" for word in outside if word in text]
     assert found == []
+
+
+@pytest.mark.parametrize("name", ["battlefield", "release"])
+def test_export_mjcf_writes_a_file_mujoco_loads_as_the_same_model(name, tmp_path):
+    import mujoco
+    import numpy as np
+
+    out = tmp_path / f"{name}.xml"
+    status, _, err = call(["export-mjcf", name, str(out)])
+    assert status == 0, err
+    loaded = mujoco.MjModel.from_xml_path(str(out))
+    built = gyromj.build(gyromj.load_scenario(name)).model
+    compared = 0
+    for field in dir(built):
+        value = getattr(built, field, None)
+        if field.startswith("_") or not isinstance(value, np.ndarray) or value.dtype.kind not in "fiub":
+            continue
+        other = getattr(loaded, field)
+        assert other.shape == value.shape, field
+        value, other = value.astype(float), other.astype(float)
+        # MuJoCo's XML writer prints 6 significant digits: each number agrees to that precision
+        scale = np.maximum(np.abs(value), 1e-3 if field.startswith(("key_", "qpos0")) else 1.0)
+        assert np.all(np.abs(other - value) <= 5e-6 * scale + 1e-9), field
+        compared += 1
+    assert compared > 100  # every numeric field of MjModel, not a few
+    assert (loaded.opt.timestep, loaded.opt.integrator) == (built.opt.timestep, built.opt.integrator)
+    assert loaded.nkey == 1 and loaded.key(0).name == "operating_point"

@@ -3,6 +3,7 @@ linearize and tune commands."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.io import loadmat
@@ -63,15 +64,24 @@ def test_modes_switch_the_two_terms():
         assert np.all(scene.control.correction == 0) == corr_zero
 
 
-def test_the_controller_reads_sensors_with_their_noise():
-    quiet = scenario("duration=0.3", "control.angle_noise=0.0", "control.rate_noise=0.0", name="release")
-    noisy = scenario("duration=0.3", name="release")
-    a, b = gyromj.run(quiet).data.qpos, gyromj.run(noisy).data.qpos
-    assert not np.array_equal(a, b)
-    biased = scenario("duration=0.3", "control.angle_noise=0.0", "control.rate_noise=0.0", "control.angle_bias=0.001",
-                      name="release")  # fmt: skip
-    held = gyromj.run(biased)
-    assert not np.array_equal(held.data.qpos, a)
+def test_the_controller_reads_sensors_with_their_noise_and_bias():
+    clean = scenario("control.angle_noise=0.0", "control.rate_noise=0.0", name="release")
+    noisy = scenario("control.angle_noise=2e-4", "control.rate_noise=3e-3", "control.angle_bias=1e-3",
+                     "control.rate_bias=-2e-3", name="release")  # fmt: skip
+    truth = PlatformController(build(clean))
+    reader = PlatformController(build(noisy))
+    d = reader.scene.make_data()
+    x_true = truth.measured_state(d)
+    errors = np.array([reader.measured_state(d) - x_true for _ in range(4000)])
+    # 4000 draws per state: the sample mean is within 5 sigma / sqrt(4000) of the bias, the sample std within
+    # 5 % of sigma (its relative standard error is 1 / sqrt(2 N) = 1.1 %)
+    for cols, sigma, bias in ((slice(0, 7), 2e-4, 1e-3), (slice(7, 14), 3e-3, -2e-3)):
+        e = errors[:, cols]
+        np.testing.assert_allclose(e.mean(axis=0), bias, atol=5 * sigma / np.sqrt(len(e)))
+        np.testing.assert_allclose(e.std(axis=0, ddof=1), sigma, rtol=0.05)
+    # white: consecutive draws are uncorrelated (|r| < 5 / sqrt(N))
+    r = np.corrcoef(errors[:-1, 0], errors[1:, 0])[0, 1]
+    assert abs(r) < 5 / np.sqrt(len(errors))
 
 
 def test_bad_control_settings_are_clear_errors(tmp_path, capsys):
@@ -110,6 +120,7 @@ def test_tune_writes_weights_a_scenario_can_name(tmp_path, capsys):
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "initial weights: cost" in printed and "unseen seed 1" in printed
+    assert printed.count("  evaluation ") == 3  # --evaluations is the whole budget, the start included
     assert main(["run", "release", "--no-log", "--duration", "0.1", "--set", f"control.weights='{out}'"]) == 0
     assert main(["tune", "rest"]) == EXIT_BAD_INPUT  # no LQR in that scenario
     assert "tuning needs the LQR" in capsys.readouterr().err
@@ -183,3 +194,25 @@ def test_the_bundled_recording_comes_from_the_current_launcher_vibration():
     physical = ("vehicle.", "road.", "pedestal.", "turret.", "missiles.", "platform.", "gyro1.", "gyro2.", "sim.")
     recorded = {k: v for k, v in meta["parameters"].items() if k.startswith(physical) and k != "sim.progress"}
     assert recorded == {k: current[k] for k in recorded}
+
+
+def test_feedforward_torques_match_the_closed_forms_at_the_start_of_a_cone():
+    # At t = 0 the cone a (0, sin wt, cos wt) asks yaw acceleration -w^2 a and pitch rate a w, with the
+    # gyros held at their null. Closed forms: gyro 1's rotor (along x, momentum H) pitched at q = a w needs
+    # its outer torquer (about z) to supply -H q; the platform's yaw motor carries that torquer's reaction
+    # on top of M_yy (-w^2 a); the pitch motor only overcomes the bearing's viscous damping at q.
+    s = scenario("control.mode='feedforward'", "control.friction_feedforward=false", name="conical-scan")
+    scene = build(s)
+    controller = PlatformController(scene)
+    controller.before_step(scene.make_data())
+    u = dict(zip(CORRECTION_MOTORS, scene.control.feedforward))
+    a, w = s.control.cone_half_angle, 2 * np.pi * s.control.cone_frequency
+    h = s.gyro1.rotor_polar_inertia * s.gyro1.spin_rate
+    m = controller.ff_model
+    inertia = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, controller.ff_data, inertia)
+    yaw = m.joint("platform_yaw").dofadr[0]
+    assert u["gyro1_outer"] == pytest.approx(-h * a * w, rel=1e-2)  # 0.4 % measured: the frames' coupling
+    assert u["platform_yaw"] == pytest.approx(-inertia[yaw, yaw] * w**2 * a - h * a * w, rel=1e-3)
+    assert u["platform_pitch"] == pytest.approx(s.platform.bearing_damping * a * w, rel=1e-3)
+    assert abs(u["gyro1_outer"]) > 1e4 * abs(u["gyro1_inner"])  # the other torquer has nothing to do

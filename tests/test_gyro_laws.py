@@ -87,7 +87,9 @@ def test_nutation_frequency_decay_and_spin(i):
     period = int(round(1 / predicted_hz / m.opt.timestep))
     first = np.abs(rate[: 3 * period]).max()
     last = np.abs(rate[-3 * period :]).max()
-    assert 1 - last / first < 5e-3
+    # |change| both ways: the amplitude neither decays nor grows by 0.5 % in 1 s (RK4's error at 1e-4 s
+    # is about (w h)^6 / 144 per step, 0.016 %/s at 194 Hz; growth would be an unstable integration)
+    assert abs(1 - last / first) < 5e-3
 
     # With no axial torque the spin rate drifts less than 1e-6 relative over 1 s.
     assert abs(d.qvel[spin] - spin0) / spin0 < 1e-6

@@ -45,7 +45,28 @@ def test_discrete_design_satisfies_the_dare_and_is_stable():
     ad, bd, p = sampled.A, sampled.B, gains.P
     residual = ad.T @ p @ ad - p - ad.T @ p @ bd @ np.linalg.solve(1 + bd.T @ p @ bd, bd.T @ p @ ad) + np.eye(2)
     np.testing.assert_allclose(residual, 0.0, atol=1e-9)
-    assert gains.spectral_radius < 1
+    # stable, checked from the sampled model here rather than from the design's own figure
+    assert np.abs(np.linalg.eigvals(ad - bd @ gains.K)).max() < 1
+
+
+def test_the_simulated_cost_of_the_continuous_lqr_is_x0_p_x0():
+    # dm_control's lqr test: the closed loop from x0 costs J = x0' P x0 (integrated here to 30 s; the poles'
+    # real part, -1.31, leaves e^-39 of the state by then: the tail is far below the tolerance)
+    from scipy.integrate import solve_ivp
+
+    a, b = DOUBLE_INTEGRATOR
+    q, r = np.diag([2.0, 0.5]), np.array([[0.3]])
+    gains = design(a, b, q, r, ctrl_dt=1e-3, method="continuous")
+    k = gains.K
+
+    def flow(_, z):
+        x = z[:2]
+        u = -k @ x
+        return np.concatenate([(a - b @ k) @ x, [x @ q @ x + u @ r @ u]])
+
+    x0 = np.array([0.7, -0.2])
+    end = solve_ivp(flow, (0.0, 30.0), np.concatenate([x0, [0.0]]), rtol=1e-10, atol=1e-12).y[:, -1]
+    assert end[2] == pytest.approx(x0 @ gains.P @ x0, rel=1e-6)
 
 
 def test_bad_weights_are_errors():
@@ -70,10 +91,14 @@ def test_platform_lqr_stabilises_the_sampled_loop_with_the_nutation_modes(platfo
     x_max = np.array([0.35] * 4 + [0.05] * 3 + [1.0] * 4 + [0.5] * 3)
     u_max = np.array([5.0] * 3 + [0.5] * 4)
     q, r = initial_weights(x_max, u_max)
+    import control
+
     for method, ctrl_dt in (("discrete", 1e-3), ("paper", 1e-3), ("continuous", 5e-4)):
         gains = design(lin.A, lin.B, q, r, ctrl_dt=ctrl_dt, method=method)
-        assert gains.spectral_radius < 1
-        assert np.all(gains.poles_continuous.real < 0)
+        # the zero-order-hold loop, sampled here from the engine's model rather than taken from the design
+        sampled = control.c2d(control.ss(lin.A, lin.B, np.eye(len(lin.A)), 0), ctrl_dt)
+        assert np.abs(np.linalg.eigvals(sampled.A - sampled.B @ gains.K)).max() < 1, method
+        assert np.all(np.linalg.eigvals(lin.A - lin.B @ gains.K).real < 0), method
     # The continuous design is stable in continuous time, yet sampled at 1 kHz it destabilises the
     # nutation (spectral radius 1.45 measured): it is refused, which is why discrete is the default.
     with pytest.raises(DesignError, match="does not stabilise the loop sampled at 0.001 s"):

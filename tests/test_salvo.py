@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+import gyromj
 from gyromj.assembly import run
 from gyromj.model import build
 from gyromj.names import MISSILES, VEHICLE_JOINTS
@@ -41,9 +42,27 @@ def test_exit_speed_is_thrust_impulse_over_mass_on_a_rigid_launcher():
 
 
 def test_latched_missiles_stay_and_only_the_fired_one_leaves():
-    launch, s = launch_once()
-    assert launch["missile"] == f"missile_{s.missiles.launch_order[0]}"
-    # the rail length over the mean speed: the stroke took about 2 L / v_exit
+    s = scenario("fixed_base=true", "missiles.launch_count=1", "missiles.first_launch=0.05", "duration=0.3")
+    scene = gyromj.build(s)
+    m = scene.model
+    qadr = {name: m.joint(f"{name}_rail").qposadr[0] for name in MISSILES}
+    start = scene.make_data().qpos.copy()
+    travel = {name: [] for name in MISSILES}
+
+    def watch(sc, d):
+        for name, adr in qadr.items():
+            travel[name].append(d.qpos[adr] - start[adr])
+
+    result = run(s, scene=scene, observers=[watch])
+    (launch,) = result.summary.to_dict()["launches"]
+    fired = f"missile_{s.missiles.launch_order[0]}"
+    assert launch["missile"] == fired and launch["state"] == "gone"
+    assert max(travel[fired]) >= s.missiles.rail_length  # it ran the whole rail
+    for name in set(MISSILES) - {fired}:
+        # held by its latch (a soft equality): it moves by the latch's compliance only, microns
+        assert np.abs(travel[name]).max() < 1e-4, name
+    # the rail length over the mean speed: the stroke took about 2 L / v_exit (uniform acceleration; 10 %
+    # for the thrust's rise time and the friction)
     on_rail = launch["exit_time_s"] - launch["release_time_s"]
     assert on_rail == pytest.approx(2 * s.missiles.rail_length / launch["exit_speed_m_s"], rel=0.1)
 
