@@ -24,7 +24,7 @@ with I_x = J_xp + m_p l_p^2 + sum m_gi l_gi^2 (the platform, its payload and the
 centre of rotation), I_y = J_yrw + J_yp + m_p l_p^2, I_z = J_zrz + J_zrw + J_zp + sum m_gi l_gi^2. The
 gyros' frames are massless (the paper's assumption); the J_go terms are the rotors' polar inertia, which
 turns with the platform about the spin axis when the spin motor holds the rotor's speed relative to its
-housing (the paper leaves them out). README, "The paper's linear model", lists every departure from
+housing (the paper leaves them out). docs/design.md, "The paper's linear model", lists every departure from
 the printed equations.
 """
 

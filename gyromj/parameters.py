@@ -15,7 +15,7 @@ Each field states its unit and a source tag, explained with every group's source
 * ``estimate``: an engineering estimate made here; the reason is given.
 
 Axes: z up, x forward, y left. The paper's pitch (about its lateral axis) is a rotation about y here; its
-tilt (about its longitudinal axis) is a rotation about x (see the README's naming table).
+tilt (about its longitudinal axis) is a rotation about x (see the naming table of docs/design.md).
 """
 
 from __future__ import annotations
@@ -145,17 +145,23 @@ class Pedestal(Section):
     yaw_inertia: float = q(60.0, "kg m^2", "estimate: about the vertical axis (not a DOF)", gt=0)
     mount_half_length: float = q(0.6, "m", "D: a of sources.md §4", gt=0)
     mount_half_width: float = q(
-        0.67, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); sources.md §4: 0.5", gt=0
+        0.67,
+        "m",
+        "calibrated: b, set with k and c against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 0.5",
+        gt=0,
     )
     mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
         [2.19e6] * 4,
         "N/m",
-        "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (README); sources.md §4: 1.5e5",
+        "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 1.5e5",
         n=4,
     )
     mount_damping: list[NonNegative] = qv(
-        [820.0] * 4, "N s/m", "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (README); sources.md §4: 600", n=4
+        [820.0] * 4,
+        "N s/m",
+        "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 600",
+        n=4,
     )
     com_height: float = q(0.35, "m", "estimate: S_w above the elements' upper ends", gt=0)
     size: list[float] = qv([1.4, 1.2, 0.7], "m", "estimate: visual box (length, width, height)")
@@ -191,16 +197,22 @@ class Turret(Section):
     rail_guide_size: list[float] = qv([1.7, 0.75, 0.5], "m", "estimate: visual box around the four rails")
     mount_half_length: float = q(0.5, "m", "D: a of sources.md §4", gt=0)
     mount_half_width: float = q(
-        0.37, "m", "calibrated: b, set with k and c against the paper's Figs. 6-7 (README); sources.md §4: 0.45", gt=0
+        0.37,
+        "m",
+        "calibrated: b, set with k and c against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 0.45",
+        gt=0,
     )
     mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
-        [1.25e6] * 4, "N/m", "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (README); sources.md §4: 1e6", n=4
+        [1.25e6] * 4,
+        "N/m",
+        "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 1e6",
+        n=4,
     )
     mount_damping: list[NonNegative] = qv(
         [406.0] * 4,
         "N s/m",
-        "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (README); sources.md §4: 2500",
+        "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 2500",
         n=4,
     )
     tgp_position: list[float] = qv(

@@ -291,7 +291,9 @@ class Stabilisation(Blocked):
         if f.size:
             points = {str(k): float(np.interp(k, f, db)) for k in ISOLATION_FREQUENCIES}
         elif self.welch.count < 8:
-            reason = f"{self.welch.count} Welch segments, fewer than the 8 an isolation estimate needs (run too short)"
+            reason = (
+                f"{self.welch.count} Welch segments, fewer than the 8 an isolation estimate needs: the run is too short"
+            )
         else:
             reason = "the pedestal held still: no base motion to isolate from"
         return StabilisationFigures(

@@ -1,4 +1,4 @@
-"""Print the scene's closed-form checks as measured figures (the numbers the README quotes).
+"""Print the scene's closed-form checks as measured figures (the numbers docs/design.md quotes).
 
 Run from the repository root: .venv/bin/python scripts/physics_figures.py
 The same measurements are asserted, with their tolerances, by tests/test_gyro_laws.py and tests/test_mounts.py.

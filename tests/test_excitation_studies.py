@@ -51,7 +51,7 @@ def test_launcher_vibration_reports_five_seeds_near_the_paper(tmp_path):
     for key in PAPER:
         assert summary[f"sigma_accel_{key}_rad_s2_spread"] > 0
     # The calibration reaches the pedestal's pitch within the paper's +-15 %; the tilt pair cannot both be
-    # reached with plausible mounts (README, "Calibration"): these bounds record what was reached.
+    # reached with plausible mounts (docs/design.md, "Calibration"): these bounds record what was reached.
     assert ratios["pedestal_pitch"] == pytest.approx(1.0, abs=0.15)
     assert 0.85 <= ratios["pedestal_tilt"] <= 1.3
     assert 0.65 <= ratios["turret_pitch"] <= 1.15

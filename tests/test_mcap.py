@@ -356,3 +356,12 @@ def test_run_restores_the_signal_handlers():
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert main(["run", "rest", "--duration", "0.01", "--no-log"]) == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_layout_titles_are_under_the_keys_the_viewers_read():
+    # Foxglove and Lichtblick read a panel's title from foxglovePanelTitle / lichtblickPanelTitle; a
+    # "title" key is ignored (every plot was headed "Plot")
+    layout = json.loads((REPO / "foxglove" / "gyromj-layout.json").read_text())
+    for key, config in layout["configById"].items():
+        assert "title" not in config, key
+        assert config.get("foxglovePanelTitle") and config["foxglovePanelTitle"] == config["lichtblickPanelTitle"], key

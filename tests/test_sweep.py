@@ -94,7 +94,9 @@ def test_same_results_locally_and_on_a_dask_cluster(tmp_path):
     args = ["rest", "--grid", "road.profile=flat,bump", "--set", "vehicle.speed=10.0", "--seeds", "2"]
     args += ["--duration", "0.4"]
     assert main(["sweep", *args, "--workers", "2", "--out", str(tmp_path / "local")]) == 0
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    # local_directory: the workers' scratch space in this test's folder, not a shared one outside it
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  local_directory=str(tmp_path / "dask")) as cluster:  # fmt: skip
         assert main(["sweep", *args, "--cluster", cluster.scheduler_address, "--out", str(tmp_path / "cluster")]) == 0
     local = {r["run_id"]: r for r in table(tmp_path / "local")}
     remote = {r["run_id"]: r for r in table(tmp_path / "cluster")}
