@@ -323,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     out = check_folder(Path(args.out), "--out", args.force).resolve()
     with replacing_folder(out, args.force) as folder:
         report = reproduce(folder, quick=args.quick, workers=args.workers)
-        for text in [report, *folder.glob("summaries/*.json")]:  # the studies' own paths, as they will be
+        for text in [report, *folder.glob("summaries/*.json"), *folder.glob("console/*.txt")]:  # paths as they will be
             text.write_text(text.read_text().replace(str(folder.resolve()), str(out)))
     print(f"report written to {out / report.name}")
     return 0
