@@ -1,6 +1,8 @@
 """Fixtures shared by the tests (helpers live in helpers.py)."""
 
+import atexit
 import os
+import shutil
 import tempfile
 
 import numpy as np
@@ -9,7 +11,9 @@ from hypothesis import configuration, settings
 
 # Hypothesis keeps its files in a folder of its own, not the checkout's .hypothesis/, and no example
 # database: every run draws afresh (each test's examples are few, and reproducible by its seed output).
-configuration.set_hypothesis_home_dir(tempfile.mkdtemp(prefix="gyromj-hypothesis-"))
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="gyromj-hypothesis-")
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, ignore_errors=True)
+configuration.set_hypothesis_home_dir(_HYPOTHESIS_HOME)
 settings.register_profile("gyromj", database=None, print_blob=True)
 settings.load_profile("gyromj")
 
