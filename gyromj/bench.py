@@ -115,17 +115,26 @@ def main(argv: list[str] | None = None) -> int:
     parser = Parser(prog="gyromj bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per timed run")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs of each case; the best counts")
     parser.add_argument("--sweep-runs", type=int, default=0, metavar="N", help="also time a sweep of N runs")
     parser.add_argument("--long", type=float, default=0.0, metavar="S", help="also compare peak memory: S s vs 20 s")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+    parser.add_argument("--force", action="store_true", help="replace an existing --json file")
     args = parser.parse_args(argv)
     from gyromj.controllers.feedback import load_weights
     from gyromj.controllers.linearize import controlled_subsystem
     from gyromj.controllers.lqr import design
     from gyromj.model import build
+    from gyromj.outputs import check_file
 
+    for flag, value, low in (("--repeats", args.repeats, 1), ("--sweep-runs", args.sweep_runs, 0)):
+        if value < low:
+            raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if not args.long >= 0 or args.long == float("inf"):
+        raise ValueError(f"--long must be a finite number of seconds >= 0, got {args.long}")
+    if args.json is not None:
+        check_file(args.json, "--json", args.force)
     s = load(args.scenario, [*args.set, f"duration={args.duration!r}", "sim.progress=false"])
     steps = round(s.duration / s.sim.timestep)
     cases = {"bare engine": [], "closed loop, no logging": [], "closed loop, logged": []}
@@ -180,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         figures.update(peak_memory_20s_mb=short, peak_memory_long_mb=long, long_s=args.long)
         change = 100 * (long / short - 1)
         print(f"peak memory of a logged run: 20 s {short:.0f} MB, {args.long:g} s {long:.0f} MB ({change:+.1f} %)")
-    if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
+    if args.json is not None:
+        from gyromj.outputs import write_text
+
+        write_text(Path(args.json), json.dumps(figures, indent=2) + "\n", args.force)
     return 0

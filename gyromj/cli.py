@@ -21,6 +21,16 @@ EXIT_INTERRUPTED = 128 + 2  # SIGINT
 EXIT_WRITE_FAILED = 4
 
 
+def _labels(args: argparse.Namespace) -> dict[str, str]:
+    """How the overrides that come from --duration and --seed are named in messages."""
+    out = {}
+    if getattr(args, "duration", None) is not None:
+        out[f"duration={args.duration!r}"] = f"--duration {args.duration:g}"
+    if getattr(args, "seed", None) is not None:
+        out[f"seed={args.seed!r}"] = f"--seed {args.seed}"
+    return out
+
+
 def _scenario_overrides(args: argparse.Namespace) -> list[str]:
     overrides = list(args.set or [])
     if getattr(args, "duration", None) is not None:
@@ -41,6 +51,12 @@ def _check_folder(path: str, flag: str, args: argparse.Namespace) -> Path:
     from gyromj.outputs import check_folder
 
     return check_folder(path, flag, getattr(args, "force", False))
+
+
+def _distinct(paths: dict) -> None:
+    from gyromj.outputs import check_distinct
+
+    check_distinct(paths)
 
 
 def _write_json(path: Path, data: dict, args: argparse.Namespace) -> None:
@@ -108,14 +124,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gyromj.outputs import check_distinct, default_log_path
     from gyromj.study import run_study
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
-    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json else None
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
     signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", 1)
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
     if args.no_log and (args.out or args.live):
         raise ValueError("--no-log cannot be combined with --out or --live")
     record_path = None
-    if args.record_pedestal:
+    if args.record_pedestal is not None:
         record_path = _check_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
     _check_port(args.live_port, busy=args.live)
     log = None
@@ -123,10 +139,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         source = scenarios.resolve_path(args.scenario).read_text()
         if args.set or args.duration is not None or args.seed is not None:
             source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
-        out = Path(args.out) if args.out else default_log_path(s.name)
+        out = _check_file(args.out, "--out", args, (".mcap",)) if args.out is not None else default_log_path(s.name)
         log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
-    check_distinct({"--out": log.path if log else None, "--summary-json": summary_path,
-                    "--record-pedestal": record_path})  # fmt: skip
+    from gyromj.outputs import companion_log_path
+    from gyromj.study import companions
+
+    outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
+    for label in companions(s) if log else ():  # the companions' logs beside the run's
+        outputs[f"the {label} companion's log"] = companion_log_path(log.path, label)
+    check_distinct(outputs)
 
     def announce(text: str) -> None:
         print(f"  {text}", file=sys.stderr, flush=True)
@@ -174,7 +195,7 @@ def cmd_params(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
     from gyromj.scenario import field_info
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
     for key, value in s.flat().items():
         info = field_info(key)
         unit = (info.json_schema_extra or {}).get("unit", "-")
@@ -191,9 +212,10 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     from gyromj.controllers.lqr import describe_poles, design
     from gyromj.model import build
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
-    out = _check_file(args.out, "--out", args, (".npz", ".mat")) if args.out else None
-    bode = _check_folder(args.bode, "--bode", args) if args.bode else None
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    out = _check_file(args.out, "--out", args, (".npz", ".mat")) if args.out is not None else None
+    bode = _check_folder(args.bode, "--bode", args) if args.bode is not None else None
+    _distinct({"--out": out, "--bode": bode})
     scene = build(s)
     lin = controlled_subsystem(scene)
     if bode is not None and lin.meta["E"].shape[1] == 0:
@@ -261,7 +283,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from gyromj import scenario as scenarios
     from gyromj.tuning import GROUPS, tune, write_weights
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
     if s.control.mode not in ("correction", "both"):
         raise ValueError(f"gyromj tune: scenario {s.name!r} has control.mode {s.control.mode!r}; tuning needs the LQR")
     try:
@@ -335,8 +357,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     except ValueError:
         raise ValueError(f"--amplitudes must be comma-separated numbers in rad, got {args.amplitudes!r}") from None
     out = _check_folder(args.out, "--out", args)
-    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json else None
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
+    _distinct({"--out": out, "--summary-json": summary_path})
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
     # an initial displacement in rad (within the gimbals' stops), or a factor on the pedestal excitation
     high = 5.0 if s.excitation.kind == "pedestal" else 0.5
     if not amplitudes or any(not 0 < a <= high for a in amplitudes):
@@ -417,7 +440,7 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     from gyromj.outputs import write_text
 
     out = _check_file(args.out, "OUT", args, (".xml",))
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
     scene = build(s)
     write_text(out, scene_xml(scene), args.force)
     print(f"scene of {s.name} written to {out} (open it with: python -m mujoco.viewer --mjcf={out})")
@@ -433,7 +456,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     import mujoco.viewer
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args))
+    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
     scene = build(s)
     mujoco.viewer.launch(scene.model, scene.make_data())
     return 0

@@ -30,7 +30,9 @@ def summary_lines(summary: RunSummary) -> list[str]:
         line = f"  control {control.mode} ({control.lqr_design} LQR, weights {control.lqr_weights}): "
         line += f"ITAE {control.itae_rad_s2:.3g} rad s^2"
         if control.settling_time_s is not None:
-            line += f", settling {control.settling_time_s:.3f} s" + ("" if control.settled else " (not settled)")
+            line += f", settled to 2 % at {control.settling_time_s:.3f} s"
+        elif control.settling_reason and "not settled" in control.settling_reason:
+            line += ", not settled to 2 % of the initial error by the end"
         if control.tracking_error_rel is not None:
             line += f", tracking error {100 * control.tracking_error_rel:.2f} % of the cone"
         saturated = {k: v for k, v in control.saturation_fraction.items() if v > 0}
@@ -45,6 +47,13 @@ def summary_lines(summary: RunSummary) -> list[str]:
         )
         label = "closed loop" if control is not None else "control off"
         runs = [(label, stab)] + ([("control off", stab.control_off)] if stab.control_off is not None else [])
+        if stab.control_off is not None:
+            lines.append(
+                f"  control off (same seed): platform inertial attitude error rms "
+                f"{1e3 * stab.control_off.platform_rms_error_rad:.3g} mrad"
+            )
+        elif stab.control_off_error:
+            lines.append(f"  control off: not measured (the companion failed: {stab.control_off_error})")
         for name, figures in runs:
             if figures.isolation_db:
                 points = ", ".join(f"{f} Hz {v:+.1f}" for f, v in figures.isolation_db.items())

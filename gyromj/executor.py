@@ -59,7 +59,7 @@ class ClusterExecutor:
             ) from None
         try:
             self.client = Client(address, timeout=f"{timeout_s}s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:
             raise ValueError(f"--cluster {address}: cannot reach the scheduler ({exc})") from None
         self.address = address
 

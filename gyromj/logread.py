@@ -46,6 +46,8 @@ class LogInfo:
 
 
 def _check_magic(path: Path) -> None:
+    if path.is_dir():
+        raise LogReadError(f"{path}: is a folder, not an MCAP file")
     if not path.is_file():
         raise LogReadError(f"{path}: no such file")
     with path.open("rb") as f:

@@ -19,6 +19,7 @@ import fcntl
 import os
 import shutil
 import subprocess
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,6 +35,10 @@ def _parent(path: Path) -> Path:
     return path.parent if str(path.parent) else Path(".")
 
 
+class Appeared(LogPathError):
+    """The destination appeared while the command ran: the new output was kept under its temporary name."""
+
+
 def _check_parent(path: Path, flag: str) -> None:
     parent = _parent(path)
     if not parent.exists():
@@ -42,10 +47,17 @@ def _check_parent(path: Path, flag: str) -> None:
         raise LogPathError(f"{flag} {path}: {str(parent)!r} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise LogPathError(f"{flag} {path}: the folder {str(parent)!r} is not writable")
+    try:  # what access() cannot tell (a read-only or special file system): create a file there
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise LogPathError(f"{flag} {path}: files cannot be created in {str(parent)!r} ({exc.strerror})") from None
 
 
 def check_file(path: Path | str, flag: str, force: bool = False, suffixes: tuple[str, ...] = ()) -> Path:
     """A file a command will write: refused (LogPathError naming the flag) unless it can be written."""
+    if not str(path).strip():
+        raise LogPathError(f"{flag}: the path is empty; name a file")
     path = Path(path)
     _check_parent(path, flag)
     if suffixes and path.suffix not in suffixes:
@@ -72,6 +84,8 @@ def check_output_path(path: Path, force: bool, flag: str = "--out") -> None:
 
 def check_folder(path: Path | str, flag: str, force: bool = False) -> Path:
     """A folder a command will fill: refused if it exists (unless force) or cannot be made."""
+    if not str(path).strip():
+        raise LogPathError(f"{flag}: the path is empty; name a folder")
     path = Path(path)
     _check_parent(path, flag)
     if path.exists() and not path.is_dir():
@@ -127,7 +141,8 @@ def replacing(path: Path, force: bool = False) -> Iterator[Path]:
         yield temporary
         publish(temporary, path, force)
     except BaseException as exc:
-        temporary.unlink(missing_ok=True)
+        if not isinstance(exc, Appeared):  # kept: the message says where
+            temporary.unlink(missing_ok=True)
         if isinstance(exc, OSError) and not isinstance(exc, LogPathError):
             raise OutputWriteError(f"{path}: could not be written ({exc.strerror or exc})") from None
         raise
@@ -151,7 +166,7 @@ def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
         yield temporary
         if path.exists():
             if not force:
-                raise LogPathError(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
+                raise Appeared(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
             old = path.with_name(f".{path.name}.{os.getpid()}.old")
             os.rename(path, old)
             os.rename(temporary, path)
@@ -159,7 +174,7 @@ def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
         else:
             os.rename(temporary, path)
     except BaseException as exc:
-        if not (isinstance(exc, LogPathError) and "kept as" in str(exc)):
+        if not isinstance(exc, Appeared):
             shutil.rmtree(temporary, ignore_errors=True)
         if isinstance(exc, OSError) and not isinstance(exc, LogPathError):
             raise OutputWriteError(f"{path}: could not be written ({exc.strerror or exc})") from None
@@ -172,7 +187,12 @@ class Claim:
 
     def __init__(self, partial: Path, flag: str = "--out"):
         self.path = partial
-        self.fd = os.open(partial, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            self.fd = os.open(partial, os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as exc:
+            raise LogPathError(
+                f"{flag} {partial.with_suffix('')}: cannot create {partial.name} ({exc.strerror})"
+            ) from None
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -158,6 +158,8 @@ def resolve_path(name_or_path: str) -> Path:
     """A bundled scenario's name, or the path of a TOML file."""
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" or candidate.exists():
+        if candidate.is_dir():
+            raise ConfigError(f"scenario file {name_or_path!r} is a folder, not a .toml file")
         if not candidate.is_file():
             raise ConfigError(f"scenario file {name_or_path!r} does not exist")
         return candidate
@@ -170,8 +172,13 @@ def resolve_path(name_or_path: str) -> Path:
     return bundled[name_or_path]
 
 
-def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Load, override and validate a scenario; raise ConfigError with one clear line on bad input."""
+def load(
+    name_or_path: str = DEFAULT_SCENARIO,
+    overrides: list[str] | tuple[str, ...] = (),
+    labels: dict[str, str] | None = None,
+) -> Scenario:
+    """Load, override and validate a scenario; raise ConfigError with one clear line on bad input.
+    labels: how to name an override in a message (``{"duration=3": "--duration 3"}``; default ``--set``)."""
     path = resolve_path(name_or_path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -196,16 +203,29 @@ def load(name_or_path: str = DEFAULT_SCENARIO, overrides: list[str] | tuple[str,
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(raw, key, value)
-        given[key] = item
+        given[key] = labels.get(item, f"--set {item}") if labels else f"--set {item}"
     try:
         return validate(raw, source=str(path))
     except ConfigError as exc:
-        # name the --set that gave the bad value, not the scenario file
+        # name the option that gave the bad value, not the scenario file
         message = str(exc).removeprefix(f"{path}: ")
-        named = [item for key, item in given.items() if re.search(rf"(^|[\s'(]){re.escape(key)}([\s',)]|$)", message)]
+        named = [shown for key, shown in given.items() if _names(message, key)]
         if named:
-            raise ConfigError(f"--set {', --set '.join(named)}: {message}") from None
+            raise ConfigError(f"{', '.join(named)}: {message}") from None
         raise
+
+
+def _names(message: str, key: str) -> bool:
+    """Whether an error message is about the dotted key (or a part of it, or an item of a list)."""
+    if message.startswith("unknown key "):
+        bad = message.split("'")[1] if "'" in message else ""
+        return bad == key or bad.startswith(key + ".") or key.startswith(bad + ".")
+    subject = message.split(" must ")[0]  # the fields a rule names come before its "must"
+    for word in re.findall(r"[A-Za-z_][\w.]*", subject):
+        word = re.sub(r"\.\d+$", "", word)  # platform.inertia.0: an item of platform.inertia
+        if word == key or word.startswith(key + ".") or key.startswith(word + "."):
+            return True
+    return False
 
 
 def validate(raw: dict[str, Any], source: str = "scenario") -> Scenario:

@@ -325,6 +325,7 @@ class StabilisationFigures(Part):
     curve_db: tuple[float, ...] = ()
     isolation_reason: str | None = None
     control_off: StabilisationFigures | None = field(default=None)
+    control_off_error: str | None = None  # the control-off companion was asked for but failed
 
     def to_dict(self) -> dict[str, Any]:
         curve: dict[str, Any] = {"frequency_hz": list(self.curve_frequency_hz), "isolation_db": list(self.curve_db)}
@@ -341,6 +342,9 @@ class StabilisationFigures(Part):
             out["isolation_db_control_off"] = dict(off.isolation_db) if off.isolation_db is not None else None
             out["platform_rms_error_rad_control_off"] = off.platform_rms_error_rad
             curve["control_off_db"] = list(off.curve_db)
+        elif self.control_off_error is not None:
+            out["isolation_db_control_off"] = None
+            out["platform_rms_error_rad_control_off"] = None
         return out
 
     @property
@@ -350,4 +354,7 @@ class StabilisationFigures(Part):
             out["isolation_db"] = self.isolation_reason
         if self.control_off is not None and self.control_off.isolation_db is None and self.control_off.isolation_reason:
             out["isolation_db_control_off"] = self.control_off.isolation_reason
+        if self.control_off is None and self.control_off_error is not None:
+            reason = f"the control-off companion failed: {self.control_off_error}"
+            out.update({"isolation_db_control_off": reason, "platform_rms_error_rad_control_off": reason})
         return out

@@ -190,11 +190,13 @@ def merge(s: Scenario, primary: RunSummary, results: Mapping[str, tuple]) -> Run
             mean[key] = float(np.mean(values)) if measured else None
             spread[key] = float(np.std(values, ddof=1)) if measured and len(values) > 1 else None
         out = out.with_part(dataclasses.replace(launcher, sigma=mean, spread=spread, per_seed=per_seed))
-    off_summary = results.get(CONTROL_OFF, (None,))[0]
+    off_summary, off_error, _ = results.get(CONTROL_OFF, (None, None, None))
     stabilisation = primary.part(StabilisationFigures)
     if off_summary is not None and stabilisation is not None:
         off = off_summary.part(StabilisationFigures)
         out = out.with_part(dataclasses.replace(stabilisation, control_off=off))
+    elif CONTROL_OFF in results and stabilisation is not None:  # asked for, and failed: null, with why
+        out = out.with_part(dataclasses.replace(stabilisation, control_off_error=off_error or "no result"))
     return out
 
 
@@ -282,7 +284,7 @@ def run_study(
         if primary_log is not None:
             primary_log.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
         raise
-    except BaseException:
+    except BaseException as exc:
         if extra is not None:
             extra.cancel()
         if primary_log is not None:
@@ -290,7 +292,8 @@ def run_study(
                 primary_log.close(None, state="failed")
             else:
                 primary_log.abort()  # nothing simulated yet: leave no file
-        _remove_unstarted(companion_paths, existing)
+        # a stop during start-up writes nothing, not even what a companion began before it was ended
+        _remove_unstarted(companion_paths, existing, even_with_data=isinstance(exc, Interrupted))
         raise
     try:
         results = extra.gather(stop, stopping=summary.interrupted)

@@ -18,6 +18,7 @@ import csv
 import hashlib
 import itertools
 import json
+import math
 import os
 import sys
 import time
@@ -29,6 +30,7 @@ from gyromj.errors import ConfigError
 from gyromj.scenario import Scenario, load
 
 RESULTS = "results.csv"
+MAX_RUNS = 10_000  # one sweep's runs: each is validated before any starts
 MANIFEST = "sweep.json"  # the plan's run ids: a folder resumes only the sweep it holds
 FIRST_COLUMNS = ["run_id", "status", "seed", "wall_time_s", "error"]
 
@@ -83,6 +85,9 @@ def plan(scenario: str, grid: dict[str, list[str]], seeds: int, overrides: list[
     """Every run of the sweep, each validated (an unknown key or a bad value fails here, before any run)."""
     if seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {seeds}")
+    total = seeds * math.prod(len(values) for values in grid.values())
+    if total > MAX_RUNS:
+        raise ConfigError(f"--grid x --seeds must make at most {MAX_RUNS} runs, got {total}; split the sweep")
     base = load(scenario, overrides)
     runs = []
     for combination in itertools.product(*grid.values()):

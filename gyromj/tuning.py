@@ -123,12 +123,18 @@ def tune(
 
     best_seen = {"cost": math.inf, "p": np.zeros(len(GROUPS))}
 
+    seen: dict[tuple, float] = {}
+
     def cost(p: np.ndarray) -> float:
+        key = tuple(np.round(p, 12))
+        if key in seen:  # Nelder-Mead asks for its start again: not a new evaluation
+            return seen[key]
         if len(history) >= max_evaluations:  # the budget counts every evaluation, the start's included
             raise _BudgetSpent
         q, r = scaled_weights(q0, r0, p)
         total = sum(t.cost for t in trials(q, r, seeds))
         history.append(total)
+        seen[key] = total
         if total < best_seen["cost"]:
             best_seen.update(cost=total, p=np.array(p, dtype=float))
         progress(f"  evaluation {len(history):3d}: cost {total:.6g}  exponents {np.round(p, 3).tolist()}")

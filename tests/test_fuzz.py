@@ -11,6 +11,7 @@ import contextlib
 import io
 import math
 import os
+import shlex
 from pathlib import Path
 
 import pytest
@@ -132,20 +133,22 @@ BAD_OPTIONS = {
     "run": ["--duration x", "--duration nan", "--duration inf", "--duration -1", "--seed -3", "--seed 1.5",
             "--signal-rate 0", "--signal-rate nan", "--tf-rate 7", "--tf-rate inf", "--live-port 70000",
             "--live-port -1", "--live --live-port 80", "--no-log --out x.mcap", "--set nokey", "--set a.b.c=1",
-            "--set pedestal=1", "nosuchscenario", "--out /no/such/folder/x.mcap", "--record-pedestal x.txt"],
+            "--set pedestal=1", "nosuchscenario", "--out /no/such/folder/x.mcap", "--record-pedestal x.txt",
+            "--set sim.timestep=1e-15", "--out x.txt", "--out /proc/x.mcap", "--summary-json ''",
+            "--out a.mcap --summary-json a.control-off.mcap"],
     "params": ["nosuch.toml", "--set duration=", "--set =3"],
     "linearize": ["--out x.csv", "--out /no/such/x.npz", "release --bode /no/such/dir"],
     "tune": ["release --evaluations 0", "release --seeds a,b", "release --workers 0", "release --duration 0", "rest",
              "release --out x.txt", ""],
     "sweep": ["--out s", "--grid x --out s", "--grid vehicle.speed= --out s",
               "--seeds 0 --grid vehicle.speed=1 --out s", "--grid vehicle.speed=1 --grid vehicle.speed=2 --out s",
-              "--grid vehicle.speed=1 --workers 0 --out s"],
+              "--grid vehicle.speed=1 --workers 0 --out s", "--grid vehicle.speed=1,2 --seeds 1000000 --out s"],
     "compare": ["--out c --amplitudes 0", "--out c --amplitudes x", "--out c --amplitudes nan",
-                "--out c --amplitudes 9"],
+                "--out c --amplitudes 9", "--out c --summary-json c"],
     "paper-model": ["--set platform.imbalance=-1", "--summary-json /no/such/x.json"],
-    "bench": ["--nope", "nosuchscenario"],
+    "bench": ["--nope", "nosuchscenario", "--json /no/such/x.json", "--repeats 0"],
     "reproduce": ["--workers 0 --out r", "--out /no/such/r"],
-    "info": ["missing.mcap", "notes.txt"],
+    "info": ["missing.mcap", "notes.txt", "."],
     "plot": ["missing.mcap --out p", "notes.txt --out p"],
     "scenarios": ["extra"],
 }  # fmt: skip
@@ -160,7 +163,7 @@ def workdir(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("command,options", [(c, o) for c, opts in BAD_OPTIONS.items() for o in opts])
 def test_bad_options_of_every_subcommand_get_one_line(workdir, command, options):
-    status, _, err = call([command, *options.split()])
+    status, _, err = call([command, *shlex.split(options)])
     assert_one_line_error(status, err)
 
 

@@ -206,3 +206,24 @@ def test_an_output_in_a_file_is_reported_as_such(tmp_path, capsys):
     assert "is a file, not a folder" in one_line(capsys.readouterr().err)
     assert afile.read_text() == "x"
     assert os.listdir(tmp_path) == ["afile"]
+
+
+def test_an_option_that_came_from_a_flag_is_named_as_that_flag(capsys):
+    assert main(["run", "rest", "--duration", "-1"]) == EXIT_BAD_INPUT
+    assert one_line(capsys.readouterr().err).startswith("gyromj run: --duration -1: duration must be")
+    assert main(["params", "release", "--set", 'platform.inertia=["a", 2, 3]']) == EXIT_BAD_INPUT
+    assert "--set platform.inertia=" in one_line(capsys.readouterr().err)  # an item of the list
+
+
+def test_a_failed_control_off_companion_is_null_with_its_reason():
+    import gyromj
+    from gyromj.statistics import StabilisationFigures
+    from gyromj.study import CONTROL_OFF, merge
+    from gyromj.summary import RunSummary
+
+    s = gyromj.load_scenario("battlefield")
+    stabilisation = StabilisationFigures(1e-4, 2e-4, 0.01, {"1": -30.0}, 9, (1.0,), (-30.0,))
+    primary = RunSummary("battlefield", 0, 1.0, 1.0, 1.0, 10, False, parts=(stabilisation,))
+    merged = merge(s, primary, {CONTROL_OFF: (None, "PhysicsError: boom", None)}).to_dict()
+    assert merged["isolation_db_control_off"] is None and merged["platform_rms_error_rad_control_off"] is None
+    assert "boom" in merged["unmeasured"]["platform_rms_error_rad_control_off"]
