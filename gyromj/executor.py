@@ -14,7 +14,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-from gyromj.supervise import worker_init
+from gyromj.supervise import interrupts_held, worker_init
 
 
 class LocalExecutor:
@@ -24,13 +24,15 @@ class LocalExecutor:
     def __init__(self, workers: int):
         self.workers = workers
         context = multiprocessing.get_context("spawn")
-        self.stop_event = context.Event()
+        with interrupts_held():  # the event starts the resource tracker, a child too
+            self.stop_event = context.Event()
         self.pool = ProcessPoolExecutor(
             max_workers=workers, mp_context=context, initializer=worker_init, initargs=(self.stop_event, os.getpid())
         )
 
     def submit(self, fn: Callable, *args: Any):
-        return self.pool.submit(fn, *args)
+        with interrupts_held():  # a submit may start a worker process
+            return self.pool.submit(fn, *args)
 
     def request_stop(self) -> None:
         """Ask the running tasks to stop early and cleanly (they poll it; their logs are closed)."""

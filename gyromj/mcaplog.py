@@ -43,7 +43,7 @@ from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.signals import TOPICS, Signals
-from gyromj.supervise import die_with_parent, ignore_interrupts
+from gyromj.supervise import die_with_parent, ignore_interrupts, interrupts_held
 
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
 DEFAULT_TF_RATE_HZ = 50.0
@@ -231,7 +231,8 @@ class McapLog:
         self.conn, child = context.Pipe()
         self.process = context.Process(target=_writer_main, args=(child, setup), name="gyromj-mcap-writer")
         try:
-            self.process.start()
+            with interrupts_held():
+                self.process.start()
             child.close()
             self._expect("ready")
         except BaseException:  # Ctrl-C or a failure while the writer starts: leave no process, no file

@@ -13,6 +13,7 @@ worker processes of a :class:`gyromj.executor.LocalExecutor`.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import threading
@@ -63,3 +64,18 @@ def worker_init(stop_event, parent: int) -> None:
 def stop_requested() -> bool:
     """True once the parent asked the runs of this worker process to stop (False outside workers)."""
     return STOP is not None and STOP.is_set()
+
+
+@contextlib.contextmanager
+def interrupts_held():
+    """Hold SIGINT and SIGTERM while a child process is started: delivered right after, so that a
+    Ctrl-C never cuts the hand-over of its start-up data (the half-started child would fail loudly)."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
