@@ -491,6 +491,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"gyromj {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
+    parser.subcommands = sub.choices  # name -> its parser
 
     def scenario_args(p: argparse.ArgumentParser, default: str = DEFAULT_SCENARIO) -> None:
         p.add_argument(
@@ -634,7 +635,10 @@ def main(argv: list[str] | None = None) -> int:
             from gyromj.reproduce import main as reproduce
 
             return reproduce(argv[1:])
-        args = make_parser().parse_args(argv)
+        parser = make_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # named by the subcommand they were given to
+            parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         return args.func(args)
     except ValueError as exc:  # ConfigError and every other bad-input error
         if _caused_by_interrupt(exc):

@@ -165,6 +165,7 @@ def workdir(tmp_path, monkeypatch):
 def test_bad_options_of_every_subcommand_get_one_line(workdir, command, options):
     status, _, err = call([command, *shlex.split(options)])
     assert_one_line_error(status, err)
+    assert err.startswith(f"gyromj {command}: "), err  # the line says which command refused
 
 
 # Every output path of a command, filled with a file (or folder) of the user's beforehand.
