@@ -225,6 +225,10 @@ def sweep(
         (out / "logs").mkdir(exist_ok=True)
     done = {rid for rid, r in read_records(out).items() if r["status"] == "ok"}
     todo = [r for r in runs if r.run_id not in done]
+    unlogged = [rid for rid in done if logs and not (out / "logs" / f"{rid}.mcap").exists()]
+    if unlogged and show:  # --logs asked of runs already done without it: say so rather than skip silently
+        print(f"  {len(unlogged)} runs already done have no log (done without --logs); a sweep in a new folder "
+              "logs them", file=sys.stderr)  # fmt: skip
     progress = Progress(len(runs), len(runs) - len(todo), show)
     progress()
     pending = {}
