@@ -9,15 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-import mujoco
-
 from gyromj.components import CallableController, CallableObserver, Peaks, Progress, RoadDriver
 from gyromj.model import Scene, build
 from gyromj.scenario import Scenario
 from gyromj.simulate import RunResult, loop
-
-Controller = Callable[[mujoco.MjModel, mujoco.MjData], None]
-Observer = Callable[[Scene, mujoco.MjData], None]
 
 
 def assemble(

@@ -15,14 +15,16 @@ import signal
 import sys
 from pathlib import Path
 
+from gyromj.outputs import check_distinct  # standard library only: --help stays quick
+
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 128 + 2  # SIGINT
 EXIT_WRITE_FAILED = 4
 
 
-def _labels(args: argparse.Namespace) -> dict[str, str]:
-    """How the overrides that come from --duration and --seed are named in messages."""
+def _flag_overrides(args: argparse.Namespace) -> dict[str, str]:
+    """The overrides that --duration and --seed make, each with how a message names it."""
     out = {}
     if getattr(args, "duration", None) is not None:
         out[f"duration={args.duration!r}"] = f"--duration {args.duration:g}"
@@ -32,12 +34,14 @@ def _labels(args: argparse.Namespace) -> dict[str, str]:
 
 
 def _scenario_overrides(args: argparse.Namespace) -> list[str]:
-    overrides = list(args.set or [])
-    if getattr(args, "duration", None) is not None:
-        overrides.append(f"duration={args.duration!r}")
-    if getattr(args, "seed", None) is not None:
-        overrides.append(f"seed={args.seed!r}")
-    return overrides
+    return [*(args.set or []), *_flag_overrides(args)]
+
+
+def _load(args: argparse.Namespace):
+    """The scenario a subcommand names, with its --set, --duration and --seed."""
+    from gyromj import scenario as scenarios
+
+    return scenarios.load(args.scenario, _scenario_overrides(args), _flag_overrides(args))
 
 
 def _check_file(path: str, flag: str, args: argparse.Namespace, suffixes: tuple[str, ...] = ()) -> Path:
@@ -51,12 +55,6 @@ def _check_folder(path: str, flag: str, args: argparse.Namespace) -> Path:
     from gyromj.outputs import check_folder
 
     return check_folder(path, flag, getattr(args, "force", False))
-
-
-def _distinct(paths: dict) -> None:
-    from gyromj.outputs import check_distinct
-
-    check_distinct(paths)
 
 
 def _write_json(path: Path, data: dict, args: argparse.Namespace) -> None:
@@ -121,10 +119,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gyromj.console import log_lines, summary_lines
     from gyromj.errors import Interrupted, PhysicsError
     from gyromj.mcaplog import LogOptions
-    from gyromj.outputs import check_distinct, default_log_path
+    from gyromj.outputs import default_log_path
     from gyromj.study import run_study
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
     signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", 1)
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
@@ -141,12 +139,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
         out = _check_file(args.out, "--out", args, (".mcap",)) if args.out is not None else default_log_path(s.name)
         log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
-    from gyromj.outputs import companion_log_path
-    from gyromj.study import companions
+    from gyromj.study import companion_logs
 
     outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
-    for label in companions(s) if log else ():  # the companions' logs beside the run's
-        outputs[f"the {label} companion's log"] = companion_log_path(log.path, label)
+    for label, path in companion_logs(s, log.path if log else None).items():  # beside the run's log
+        outputs[f"the {label} companion's log"] = path
     check_distinct(outputs)
 
     def announce(text: str) -> None:
@@ -192,10 +189,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    from gyromj import scenario as scenarios
     from gyromj.scenario import field_info
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     for key, value in s.flat().items():
         info = field_info(key)
         unit = (info.json_schema_extra or {}).get("unit", "-")
@@ -206,16 +202,15 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_linearize(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gyromj import scenario as scenarios
     from gyromj.controllers.feedback import load_weights
     from gyromj.controllers.linearize import controlled_subsystem
     from gyromj.controllers.lqr import describe_poles, design
     from gyromj.model import build
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     out = _check_file(args.out, "--out", args, (".npz", ".mat")) if args.out is not None else None
     bode = _check_folder(args.bode, "--bode", args) if args.bode is not None else None
-    _distinct({"--out": out, "--bode": bode})
+    check_distinct({"--out": out, "--bode": bode})
     scene = build(s)
     lin = controlled_subsystem(scene)
     if bode is not None and lin.meta["E"].shape[1] == 0:
@@ -280,10 +275,9 @@ def _seconds(value: float | None) -> str:
 def cmd_tune(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gyromj import scenario as scenarios
     from gyromj.tuning import GROUPS, tune, write_weights
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     if s.control.mode not in ("correction", "both"):
         raise ValueError(f"gyromj tune: scenario {s.name!r} has control.mode {s.control.mode!r}; tuning needs the LQR")
     try:
@@ -349,7 +343,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from gyromj import scenario as scenarios
     from gyromj.compare import run_compare
 
     try:
@@ -358,8 +351,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ValueError(f"--amplitudes must be comma-separated numbers in rad, got {args.amplitudes!r}") from None
     out = _check_folder(args.out, "--out", args)
     summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
-    _distinct({"--out": out, "--summary-json": summary_path})
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    check_distinct({"--out": out, "--summary-json": summary_path})
+    s = _load(args)
     # an initial displacement in rad (within the gimbals' stops), or a factor on the pedestal excitation
     high = 5.0 if s.excitation.kind == "pedestal" else 0.5
     if not amplitudes or any(not 0 < a <= high for a in amplitudes):
@@ -435,12 +428,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
-    from gyromj import scenario as scenarios
     from gyromj.model import build, scene_xml
     from gyromj.outputs import write_text
 
     out = _check_file(args.out, "OUT", args, (".xml",))
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     scene = build(s)
     write_text(out, scene_xml(scene), args.force)
     print(f"scene of {s.name} written to {out} (open it with: python -m mujoco.viewer --mjcf={out})")
@@ -448,7 +440,6 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from gyromj import scenario as scenarios
     from gyromj.model import build
 
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -456,7 +447,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     import mujoco.viewer
 
-    s = scenarios.load(args.scenario, _scenario_overrides(args), _labels(args))
+    s = _load(args)
     scene = build(s)
     mujoco.viewer.launch(scene.model, scene.make_data())
     return 0

@@ -38,11 +38,13 @@ from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
+from gyromj.errors import PhysicsError
 from gyromj.foxscene import TransformTree, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.signals import TOPICS, Signals
+from gyromj.summary import LogRecord, RunSummary
 from gyromj.supervise import die_with_parent, ignore_interrupts, interrupts_held
 
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
@@ -336,6 +338,18 @@ class McapLog:
         if self.destination(state) == self.path:
             publish(self.writing, self.path, self.force)
         self.state = state
+
+    def finish(self, summary: RunSummary) -> RunSummary:
+        """Close the log at the end of its run with the run's summary, which it returns naming the log
+        and its state (complete, or interrupted when the run was stopped early)."""
+        state = "interrupted" if summary.interrupted else "complete"
+        summary = summary.with_log(LogRecord(str(self.destination(state)), state))
+        self.close(summary.to_dict(), state=state)
+        return summary
+
+    def close_diverged(self, exc: PhysicsError) -> None:
+        """Close the log at a divergence: what was simulated up to it, and why it ended."""
+        self.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
 
     def destination(self, state: str) -> Path:
         """Where the closed log will be: FILE, unless the run did not complete and FILE holds an older

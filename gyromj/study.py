@@ -69,6 +69,11 @@ def companions(s: Scenario) -> dict[str, Scenario]:
     return out
 
 
+def companion_logs(s: Scenario, primary: Path | None) -> dict[str, Path]:
+    """Where each companion run logs, beside the primary's log (none without one)."""
+    return {label: companion_log_path(Path(primary), label) for label in companions(s)} if primary else {}
+
+
 def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> RunSummary:
     """Validate a dumped scenario, run it (logged to log_path when given) and return its summary: the
     unit of work that companion runs and sweeps send to worker processes. It stops early, its log
@@ -88,7 +93,7 @@ def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bo
         summary = run(s, scene=scene, observers=[log] if log else [], stop=stop_requested).summary
     except PhysicsError as exc:
         if log is not None:
-            log.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
+            log.close_diverged(exc)
         raise
     except BaseException:
         if log is not None:
@@ -98,11 +103,7 @@ def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bo
         if log is not None:
             log.abort()
         raise Interrupted("stopped before its run began: nothing was written")
-    if log is not None:
-        state = "interrupted" if summary.interrupted else "complete"
-        summary = summary.with_log(LogRecord(str(log.destination(state)), state))
-        log.close(summary.to_dict(), state=state)
-    return summary
+    return log.finish(summary) if log is not None else summary
 
 
 def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bool):
@@ -127,7 +128,8 @@ class Companions:
         from gyromj.executor import LocalExecutor
 
         self.runs = companions(s)
-        self.paths = {label: companion_log_path(primary_log, label) if primary_log else None for label in self.runs}
+        logs = companion_logs(s, primary_log)
+        self.paths = {label: logs.get(label) for label in self.runs}
         self.futures: dict[str, Any] = {}
         self.executor = None
         if not self.runs:
@@ -242,10 +244,9 @@ def run_study(
     from gyromj.simulate import loop
 
     s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
-    companion_paths = []
+    companion_paths = list(companion_logs(s, log.path if log else None).values())
     if log is not None:  # every output checked before any work
         check_output_path(Path(log.path), log.force)
-        companion_paths = [companion_log_path(Path(log.path), label) for label in companions(s)]
         for path in companion_paths:
             check_output_path(path, log.force)
     existing = {p for p in companion_paths if p.exists()}
@@ -282,7 +283,7 @@ def run_study(
         if extra is not None:
             extra.cancel()
         if primary_log is not None:
-            primary_log.close({"diverged": str(exc), "sim_time_s": exc.sim_time}, state="diverged")
+            primary_log.close_diverged(exc)
         raise
     except BaseException as exc:
         if extra is not None:
@@ -311,8 +312,4 @@ def run_study(
     summary = merge(s, summary, results)
     if recorder is not None:
         recorder.save()
-    if primary_log is not None:
-        state = "interrupted" if summary.interrupted else "complete"
-        summary = summary.with_log(LogRecord(str(primary_log.destination(state)), state))
-        primary_log.close(summary.to_dict(), state=state)
-    return summary
+    return primary_log.finish(summary) if primary_log is not None else summary
