@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from gyromj.summary import PeakFigures, RunSummary
 
 
@@ -114,8 +112,3 @@ def log_lines(summary: RunSummary) -> list[str]:
             line = f"  companion {record.label}: no log"
         lines.append(line + (f" ({record.error})" if record.error else ""))
     return lines
-
-
-def print_summary(summary: RunSummary, out: Callable[[str], None] = print) -> None:
-    for line in summary_lines(summary) + log_lines(summary):
-        out(line)

@@ -63,11 +63,6 @@ def check_physics(model: mujoco.MjModel, data: mujoco.MjData, seen: np.ndarray, 
         raise PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
 
 
-def control_periods(duration: float, ctrl_dt: float) -> int:
-    """Control periods in ``duration`` seconds (the last one may end past it)."""
-    return math.ceil(round(duration / ctrl_dt, 9))
-
-
 def loop(
     scene: Scene,
     data: mujoco.MjData,
@@ -81,7 +76,7 @@ def loop(
     m = scene.model
     s = scene.scenario
     steps = s.steps_per_control
-    n_control = control_periods(duration, s.sim.ctrl_dt)
+    n_control = math.ceil(round(duration / s.sim.ctrl_dt, 9))  # the last period may end past duration
 
     def hooks(name: str) -> list[Callable]:
         return [getattr(c, name) for c in components if callable(getattr(c, name, None))]
