@@ -54,7 +54,8 @@ def test_steady_precession_is_m_over_h(i):
     for k in range(n):
         mujoco.mj_step(m, d)
         rates[k] = d.qvel[dof(m, f"gyro{i}_outer")]
-    # The mean over 0.8 s (about 150 nutation periods) is within 0.5 % of M/H.
+    # The mean over 0.8 s (about 150 nutation periods) is within 0.5 % of M/H: the nutation ripple left by
+    # the damping and an incomplete last period; measured 5.1e-4, 10x margin.
     assert rates.mean() == pytest.approx(expected_rate, rel=5e-3)
 
 
@@ -76,20 +77,24 @@ def test_nutation_frequency_decay_and_spin(i):
         t[k] = d.time
         rate[k] = d.qvel[inner]
 
-    # Frequency within 1 % of H / sqrt(I1 I2), I1 and I2 the compiled inertias about the two gimbal axes.
+    # Frequency of H / sqrt(I1 I2), I1 and I2 the compiled inertias about the two gimbal axes: the
+    # interpolated zero crossings of about 390 half-periods give it to 1.8e-6 (measured); 1e-5 is 5x.
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     h = gyro.rotor_polar_inertia * gyro.spin_rate
     predicted_hz = h / np.sqrt(full[outer, outer] * full[inner, inner]) / (2 * np.pi)
-    assert zero_crossing_frequency(t, rate) == pytest.approx(predicted_hz, rel=1e-2)
+    assert zero_crossing_frequency(t, rate) == pytest.approx(predicted_hz, rel=1e-5)
 
-    # Amplitude decays by less than 0.5 % over 1 s with friction off (RK4 at 1e-4 s keeps it).
+    # The amplitude is kept over 1 s with friction off (RK4 at 1e-4 s).
     period = int(round(1 / predicted_hz / m.opt.timestep))
     first = np.abs(rate[: 3 * period]).max()
     last = np.abs(rate[-3 * period :]).max()
-    # |change| both ways: the amplitude neither decays nor grows by 0.5 % in 1 s (RK4's error at 1e-4 s
-    # is about (w h)^6 / 144 per step, 0.016 %/s at 194 Hz; growth would be an unstable integration)
-    assert abs(1 - last / first) < 5e-3
+    # |change| both ways: the amplitude neither decays nor grows by 0.1 % in 1 s (RK4's error at 1e-4 s
+    # is about (w h)^6 / 144 per step, 0.016 %/s at 194 Hz, as measured: 1.6e-4; 1e-3 is 6x; growth would be
+    # an unstable integration)
+    assert abs(1 - last / first) < 1e-3
 
-    # With no axial torque the spin rate drifts less than 1e-6 relative over 1 s.
-    assert abs(d.qvel[spin] - spin0) / spin0 < 1e-6
+    # With no axial torque the rotor's absolute spin is constant; the joint's rate is relative to the inner
+    # frame, whose rate along the tilted spin axis (outer rate x inner angle, ~5e-8 rad/s here) is what moves
+    # it: measured 3.0e-8 rad/s, 1.2e-11 relative; 1e-10 is 8x.
+    assert abs(d.qvel[spin] - spin0) / spin0 < 1e-10

@@ -49,8 +49,9 @@ def test_a_torque_on_the_inner_gimbal_precesses_the_outer_at_m_over_h():
     for _ in range(8000):
         mujoco.mj_step(m, d)
         rates.append(d.joint("outer").qvel[0])
-    # the mean over 0.8 s (about 150 nutation periods) within 0.5 % of M / H: the nutation riding on the
-    # precession averages out to far better than that, the frames' inertia shifts it by 1e-5 relative
+    # the mean over 0.8 s (about 150 nutation periods) within 0.5 % of M / H: undamped, the nutation rides on
+    # the precession with an amplitude of M / H itself, and an incomplete period leaves up to 1 / (pi 150)
+    # = 2e-3 of it in the mean; measured 1.4e-3 (the frames' inertia shifts it by 1e-5 only)
     assert abs(np.mean(rates)) == pytest.approx(torque / h, rel=5e-3)
 
 
@@ -68,4 +69,5 @@ def test_free_nutation_is_at_h_over_the_root_of_the_gimbal_inertias():
     i_outer = 3.5e-4 + 2e-4 + 1.2e-4
     i_inner = 2e-4 + 1.2e-4
     predicted = 2.25e-4 * SPIN / np.sqrt(i_outer * i_inner) / (2 * np.pi)
-    assert measured == pytest.approx(predicted, rel=1e-2)  # zero crossings over 1 s: about 0.3 % resolution
+    # crossings found to one step (1e-4 s) at each end of a 1 s span: 2e-4 resolution; measured 4e-6
+    assert measured == pytest.approx(predicted, rel=3e-4)

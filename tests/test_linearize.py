@@ -42,15 +42,23 @@ def test_single_gyro_matches_the_analytic_model(i):
         ]
     )
     expected_b = np.array([[0, 0], [0, 0], [1 / i1, 0], [0, 1 / i2]])
-    assert abs(k_ab) == pytest.approx(h) and abs(k_ba) == pytest.approx(h)  # coupling J_go n_g
+    # The engine's coupling is J_go n_g: the centred differences (eps_velocity 1e-2 rad/s) of a term linear
+    # in the rates; measured 8e-8 relative, 1e-6 is 12x
+    assert abs(lin.A[2, 3]) * i1 == pytest.approx(h, rel=1e-6)
+    assert abs(lin.A[3, 2]) * i2 == pytest.approx(h, rel=1e-6)
     nonzero = expected_a != 0
-    np.testing.assert_allclose(lin.A[nonzero], expected_a[nonzero], rtol=1e-4)
+    # measured 2.9e-6 (the damping entries: the rate differences also see the frames' quadratic rate terms);
+    # 2e-5 is 7x
+    np.testing.assert_allclose(lin.A[nonzero], expected_a[nonzero], rtol=2e-5)
+    # the angle terms the analytic model omits: measured 0.019 1/s^2, 1.1e-5 of the largest entry; 1e-4 is 9x
     np.testing.assert_allclose(lin.A[~nonzero], 0.0, atol=1e-4 * np.abs(expected_a).max())
-    np.testing.assert_allclose(lin.B[expected_b != 0], expected_b[expected_b != 0], rtol=1e-4)
-    np.testing.assert_allclose(lin.B[expected_b == 0], 0.0, atol=1e-4 * np.abs(expected_b).max())
-    # Its nutation: the oscillatory eigenvalue pair at H / sqrt(I1 I2) (damping shifts it by 1e-5).
+    # B is the inverse gimbal inertia, linear in the control: exact but for round-off (measured 1.5e-16 and 0)
+    np.testing.assert_allclose(lin.B[expected_b != 0], expected_b[expected_b != 0], rtol=1e-10)
+    np.testing.assert_allclose(lin.B[expected_b == 0], 0.0, atol=1e-10 * np.abs(expected_b).max())
+    # Its nutation: the oscillatory eigenvalue pair at H / sqrt(I1 I2). The damping lowers it by 2.2e-7
+    # (the damped analytic pair), the engine's differences move it by 5e-8: measured 2.3e-7, 1e-6 is 4x.
     nutation = np.abs(np.linalg.eigvals(lin.A).imag).max()
-    assert nutation == pytest.approx(h / np.sqrt(i1 * i2), rel=1e-4)
+    assert nutation == pytest.approx(h / np.sqrt(i1 * i2), rel=1e-6)
 
 
 def test_api_returns_a_named_statespace_without_the_spin_states():
