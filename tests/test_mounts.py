@@ -40,20 +40,22 @@ def test_static_sag_is_supported_weight_over_total_stiffness():
     scene = scene_with_only(s, joints + [f"{name}_rail" for name in MISSILES], equilibrium=False)
     m = scene.model
     d = mujoco.MjData(m)
-    mujoco.mj_step(m, d, nstep=12000)  # 6 s: the slowest mount mode (6 Hz, zeta 0.08) decays to ~1e-5
+    mujoco.mj_step(m, d, nstep=12000)  # 6 s with the raised damping
     launcher = [dof(m, j) for j in joints]
-    assert np.abs(d.qvel[launcher]).max() < 1e-5  # settled
+    # settled: measured 1.1e-11 m/s (rad/s) after 6 s; 1e-10 is 9x, and leaves the sag's reading untouched
+    assert np.abs(d.qvel[launcher]).max() < 1e-10
     pedestal_weight = G * (s.pedestal.mass + turret_mass(s) + tgp_mass(s))
     turret_weight = G * turret_mass(s)
-    # The sag at the elements' centroid (their mean compression; equal elements): within 1 % of W / sum k.
-    # (S_v is not above the centroid, so the turret also pitches a little under its own weight.)
+    # The sag at the elements' centroid (their mean compression; equal elements) is W / sum k: the four
+    # forces carry the weight whatever the pitch (S_v is not above the centroid, so the turret also pitches
+    # a little under its own weight), but for the elements' slight tilt; measured 1.8e-7, 2e-6 is 10x.
     for body, weight, k in (
         ("pedestal", pedestal_weight, s.pedestal.mount_stiffness),
         ("turret", turret_weight, s.turret.mount_stiffness),
     ):
         ids = [m.tendon(f"{body}_mount_{i}").id for i in range(1, 5)]
         compression = m.tendon_lengthspring[ids, 0] - d.ten_length[ids]
-        assert compression.mean() == pytest.approx(weight / sum(k), rel=1e-2)
+        assert compression.mean() == pytest.approx(weight / sum(k), rel=2e-6)
 
 
 def analytic_frequencies(m, d, body: str, k: list[float]) -> np.ndarray:
@@ -79,7 +81,9 @@ def mount_modes(body: str) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("body", ["pedestal", "turret"])
 def test_mount_frequencies_match_the_analytic_values(body):
     engine, analytic = mount_modes(body)
-    np.testing.assert_allclose(engine, analytic, rtol=2e-2)
+    # the engine's centred-difference A against K from the element positions (same compiled mass matrix):
+    # linear springs, measured 3.7e-8; 3e-7 is 8x
+    np.testing.assert_allclose(engine, analytic, rtol=3e-7)
 
 
 def test_pedestal_heave_free_vibration_has_the_closed_form_period():
@@ -97,7 +101,8 @@ def test_pedestal_heave_free_vibration_has_the_closed_form_period():
         t[i], z[i] = d.time, d.joint("pedestal_z").qpos[0]
     carried = s.pedestal.mass + turret_mass(s) + tgp_mass(s)
     expected = np.sqrt(sum(s.pedestal.mount_stiffness) / carried) / (2 * np.pi)
-    assert zero_crossing_frequency(t, z) == pytest.approx(expected, rel=2e-3)
+    # interpolated zero crossings of an RK4 (1e-4 s) linear oscillator: measured 1.4e-10; 1e-9 is 7x
+    assert zero_crossing_frequency(t, z) == pytest.approx(expected, rel=1e-9)
 
 
 def test_free_vibration_conserves_energy():
@@ -133,6 +138,6 @@ def test_free_vibration_conserves_energy():
     for i in range(200):  # 2 s
         mujoco.mj_step(m, d, nstep=100)
         energy[i] = d.energy.sum()
-    # RK4 conserves the energy of this undamped vibration to 1e-8 of it over 2 s (measured); 1e-5 leaves
-    # room for other platforms' round-off and still fails any real dissipation or gain
-    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-5
+    # RK4 conserves the energy of this undamped vibration to 1.6e-9 of it over 2 s (measured); 1e-8 is 6x.
+    # Round-off of the total (1.6e5 J) is 3e-12 of the vibration's 11.7 J: far below.
+    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-8
