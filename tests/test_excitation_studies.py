@@ -26,6 +26,8 @@ def battlefield(tmp_path_factory):
 
 
 def test_battlefield_holds_the_platform_within_a_milliradian(battlefield):
+    # the targets of docs/design.md ("Stabilisation on the move"): 1 mrad rms, and an error at least 10x
+    # below the pedestal's motion; measured here (12 s) 0.30 mrad and 63x
     assert battlefield["platform_rms_error_rad"] <= 1e-3
     assert battlefield["pedestal_rms_angle_rad"] >= 10 * battlefield["platform_rms_error_rad"]
     assert all(launch["exit_time_s"] is not None for launch in battlefield["launches"])
@@ -34,6 +36,8 @@ def test_battlefield_holds_the_platform_within_a_milliradian(battlefield):
 def test_battlefield_isolation_closed_loop_and_against_control_off(battlefield):
     closed, off = battlefield["isolation_db"], battlefield["isolation_db_control_off"]
     assert set(closed) == set(off) == {"1", "2", "5", "10", "20"}
+    # the design targets: -20 dB or better to 10 Hz, 10 dB below control off to 5 Hz; measured (12 s)
+    # -29.2 to -39.1 dB, and 13.1 to 29.2 dB below control off
     for f in ("1", "2", "5", "10"):
         assert closed[f] <= -20.0, f
     for f in ("1", "2", "5"):
@@ -48,11 +52,14 @@ def test_launcher_vibration_reports_five_seeds_near_the_paper(tmp_path):
     summary = run_summary(tmp_path, "launcher-vibration")
     assert list(summary["launcher_per_seed"]) == ["0", "1", "2", "3", "4"]
     ratios = {k: summary[f"sigma_accel_{k}_rad_s2"] / v for k, v in PAPER.items()}
-    for key in PAPER:
+    for key in PAPER:  # 0 would be five runs of one seed; measured 8-16 % of the mean
         assert summary[f"sigma_accel_{key}_rad_s2_spread"] > 0
-    # The calibration reaches the pedestal's pitch within the paper's +-15 %; the tilt pair cannot both be
-    # reached with plausible mounts (docs/design.md, "Calibration"): these bounds record what was reached.
+    # The calibration reaches the pedestal's pitch within the paper's +-15 % (the paper's figure, the one
+    # physical bound here; measured 0.984 on 2026-12-17). The tilt pair cannot both be reached with plausible
+    # mounts (docs/design.md, "Calibration"), and the other three bounds have no physical reason: they are
+    # regression guards around what the calibration reached, measured 1.185, 0.777, 0.634 on 2026-12-17
+    # (docs/design.md's figures); issue 15 recalibrates them.
     assert ratios["pedestal_pitch"] == pytest.approx(1.0, abs=0.15)
-    assert 0.85 <= ratios["pedestal_tilt"] <= 1.3
-    assert 0.65 <= ratios["turret_pitch"] <= 1.15
-    assert 0.5 <= ratios["turret_tilt"] <= 1.15
+    assert 0.85 <= ratios["pedestal_tilt"] <= 1.3  # regression guard: measured 1.185, issue 15 recalibrates
+    assert 0.65 <= ratios["turret_pitch"] <= 1.15  # regression guard: measured 0.777, issue 15 recalibrates
+    assert 0.5 <= ratios["turret_tilt"] <= 1.15  # regression guard: measured 0.634, issue 15 recalibrates
