@@ -33,9 +33,9 @@ def test_release_settles_three_times_faster_with_optimized_weights(release_runs)
     # settling time is unmeasured (null, with the reason), and longer than the run.
     assert initial["settling_time_s"] is None and not initial["settled"]
     assert "not settled" in initial["unmeasured"]["settling_time_s"]
-    assert optimized["settling_time_s"] <= initial["sim_time_s"] / 3
+    assert optimized["settling_time_s"] <= initial["sim_time_s"] / 3  # the target; measured 0.29 s
     assert all(v == 0.0 for v in optimized["saturation_fraction"].values())
-    limits = {"platform": 5.0, "gyro": 0.5}
+    limits = {"platform": 5.0, "gyro": 0.5}  # the motors' limits; measured peaks 2.65 and 0.27 N m
     for motor, peak in optimized["max_abs_torque_nm"].items():
         assert peak <= limits[motor.split("_")[0].rstrip("12")]  # unclipped command within the limit
     assert set(optimized["max_abs_torque_nm"]) == set(CORRECTION_MOTORS)
@@ -46,8 +46,10 @@ def test_release_settles_three_times_faster_with_optimized_weights(release_runs)
 def test_conical_scan_tracks_the_cone():
     nominal = summary("conical-scan")
     mismatched = summary("conical-scan-mismatch")
-    assert nominal["tracking_error_rel"] < 0.02  # after the first 0.5 s, below 2 % of the half-angle
-    assert mismatched["tracking_error_rel"] < 0.05  # every inertia of the controller's model 10 % off
+    # the design targets (docs/design.md): after the first 0.5 s, below 2 % of the half-angle (measured
+    # 0.43 %), and below 5 % with every inertia of the controller's model 10 % off (measured 0.46 %)
+    assert nominal["tracking_error_rel"] < 0.02
+    assert mismatched["tracking_error_rel"] < 0.05
 
 
 def test_modes_switch_the_two_terms():
@@ -108,7 +110,7 @@ def test_linearize_exports_the_model_with_names_and_prints_the_poles(tmp_path, c
     ]  # fmt: skip
     assert main(["linearize", "rest", "--out", str(tmp_path / "m.mat")]) == 0
     mat = loadmat(tmp_path / "m.mat")
-    np.testing.assert_allclose(mat["A"], data["A"])
+    np.testing.assert_array_equal(mat["A"], data["A"])  # the same float64 in both files: exact
     assert main(["linearize", "rest", "--out", str(tmp_path / "m.csv")]) == EXIT_BAD_INPUT
     assert main(["linearize", "release", "--bode", str(tmp_path / "b2")]) == EXIT_BAD_INPUT
     assert "fixed base" in capsys.readouterr().err
@@ -132,7 +134,7 @@ def test_corrective_control_lowers_the_error_under_pedestal_excitation_tenfold()
         for mode in ("feedforward", "both")
     }
     ratio = runs["feedforward"]["platform_rms_error_rad"] / runs["both"]["platform_rms_error_rad"]
-    assert ratio >= 10.0  # at least 20 dB, same seed
+    assert ratio >= 10.0  # the target, at least 20 dB, same seed; measured 16.2 (24.2 dB)
     # the drive replays the recording: its acceleration figures are the recording's over the same span
     from gyromj.excitation import load_recording
     from gyromj.scenario import load
@@ -140,13 +142,16 @@ def test_corrective_control_lowers_the_error_under_pedestal_excitation_tenfold()
     e = load("pedestal-excitation").excitation
     recording = load_recording(e.recording, e.recording_start, 3.0)
     span = recording["t"] < 3.0
+    # the drive follows the recording through its drift correction: measured 0.74 % (pitch) and 0.20 %
+    # (tilt) off the recording's figures; 3 % is 4x
     reached = runs["both"]["pedestal_acc_std_rad_s2"]
-    assert reached["pitch"] == pytest.approx(recording["pitch_acc"][span].std(), rel=0.05)
-    assert reached["tilt"] == pytest.approx(recording["tilt_acc"][span].std(), rel=0.05)
+    assert reached["pitch"] == pytest.approx(recording["pitch_acc"][span].std(), rel=0.03)
+    assert reached["tilt"] == pytest.approx(recording["tilt_acc"][span].std(), rel=0.03)
 
 
 def test_synthetic_pedestal_drive_reaches_the_paper_figures():
-    # within 5 %: the drift correction adds a little
+    # the paper's figures within 5 %: 40 random sinusoids per axis over 2 s (seed 0) and the drift correction;
+    # measured 0.4 % (pitch) and 3.3 % (tilt), the tilt's the sampling spread of one seed's 2 s
     reached = summary(
         "pedestal-excitation", "duration=2.0", "excitation.source='synthetic'", "control.mode='feedforward'"
     )["pedestal_acc_std_rad_s2"]
@@ -176,6 +181,7 @@ def test_the_bundled_optimized_weights_beat_the_initial_ones_on_an_unseen_seed()
     q, r, _ = load_weights(scene)
     q0, r0 = initial_weights(*state_limits(scene))
     unseen = 7
+    # measured 0.00072 against 0.041 (57x); the bound asks for the tuning's order of magnitude, 10x
     assert evaluate(s, q, r, unseen).cost < evaluate(s, q0, r0, unseen).cost / 10
 
 
@@ -213,6 +219,9 @@ def test_feedforward_torques_match_the_closed_forms_at_the_start_of_a_cone():
     mujoco.mj_fullM(m, controller.ff_data, inertia)
     yaw = m.joint("platform_yaw").dofadr[0]
     assert u["gyro1_outer"] == pytest.approx(-h * a * w, rel=1e-2)  # 0.4 % measured: the frames' coupling
-    assert u["platform_yaw"] == pytest.approx(-inertia[yaw, yaw] * w**2 * a - h * a * w, rel=1e-3)
-    assert u["platform_pitch"] == pytest.approx(s.platform.bearing_damping * a * w, rel=1e-3)
-    assert abs(u["gyro1_outer"]) > 1e4 * abs(u["gyro1_inner"])  # the other torquer has nothing to do
+    # the motors' closed forms hold to the frames' coupling, ~6e-11 N m (the inner torquer's whole command):
+    # measured 1.5e-10 (yaw) and 7.5e-9 (pitch, the smaller torque) relative; 7x margin each
+    assert u["platform_yaw"] == pytest.approx(-inertia[yaw, yaw] * w**2 * a - h * a * w, rel=1e-9)
+    assert u["platform_pitch"] == pytest.approx(s.platform.bearing_damping * a * w, rel=5e-8)
+    # the other torquer has nothing to do: measured 5.9e-11 N m against 0.089 N m (1.5e9x); 1e8 is 15x
+    assert abs(u["gyro1_outer"]) > 1e8 * abs(u["gyro1_inner"])
