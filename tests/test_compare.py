@@ -23,11 +23,12 @@ def test_engine_linearisation_agrees_within_one_percent_at_a_milliradian(compare
     per_state = summary["details"]["engine_closed_loop@0.001"]["per_state"]
     angles = [n for n in summary["state_names"] if not n.endswith("_rate")]
     assert len(angles) == 7
-    for name in angles:
+    for name in angles:  # the claim, 1 % at 1 mrad; measured 0.014 % to 0.69 %
         assert per_state[name]["rms_error_rel"] <= 0.01, name
-    # and the difference grows with the amplitude
+    # and the difference grows with the amplitude: the neglected terms are of second order, so the relative
+    # error grows as the amplitude, 50x from 1 to 50 mrad; measured 52x, 25x is half of it
     rms = summary["rms_error_rel"]["engine_closed_loop"]
-    assert rms["0.05"] > 5 * rms["0.001"]
+    assert rms["0.05"] > 25 * rms["0.001"]
     assert summary["linear_validity_amplitude_rad"] in (0.001, 0.05)
 
 
@@ -39,7 +40,8 @@ def test_summary_has_the_stable_keys(compared):
         "paper_closed_loop",
         "paper_open_loop",
     }
-    assert summary["paper_model_ab_max_entry_rel_diff"] <= 1e-3
+    # the paper model's agreement as in test_paper_model: the stand-in frames' 1.7e-5 (6x), the real frames' 0.82
+    assert summary["paper_model_ab_max_entry_rel_diff"] <= 1e-4
     assert summary["paper_model_ab_max_entry_rel_diff_real_frames"] > 0.5
     state = summary["details"]["engine_open_loop@0.05"]["per_state"]["platform_roll"]
     assert set(state) == {"rms_error_rel", "peak_error_rel", "rms_error", "first_exceeds_10pct_s"}

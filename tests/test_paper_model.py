@@ -23,15 +23,25 @@ def test_the_paper_model_does_not_import_mujoco():
 
 def test_gyroscopic_matrix_is_skew_and_inertia_symmetric():
     pm = paper_module.paper_model(paper_configuration("rest", [], real_frames=False))
-    assert np.allclose(pm.G, -pm.G.T)
-    assert np.allclose(pm.M, pm.M.T) and np.all(np.linalg.eigvalsh(pm.M) > 0)
+    # the entries are the parameters themselves, placed in pairs: exact, no round-off
+    assert np.array_equal(pm.G, -pm.G.T)
+    assert np.array_equal(pm.M, pm.M.T) and np.all(np.linalg.eigvalsh(pm.M) > 0)
+
+
+# The paper's frames are massless; the engine's stand-ins (NEGLIGIBLE_FRAMES) keep 1e-9 kg m^2 each, and the
+# two frames about a gimbal axis add 2e-9 / J_gk to the entries the paper divides by J_gk: that is the whole
+# difference (unchanged with the engine's differencing steps tenfold smaller).
+STAND_INS = 2e-9
 
 
 def test_paper_model_matches_the_engine_in_the_paper_configuration():
-    result = compare(paper_configuration("rest", [], real_frames=False))
-    assert result["entries_compared"] >= 30
-    assert result["max_entry_rel_diff"] <= 1e-3
-    assert result["engine_only_max_rel_size"] <= 1e-5  # the engine has no term the paper lacks
+    s = paper_configuration("rest", [], real_frames=False)
+    result = compare(s)
+    assert result["entries_compared"] >= 30  # 32 measured: the paper's non-zero entries of A and B
+    # the stand-ins' share, 1.6667e-5: measured 1.66726e-5 (3.6e-4 off it); 2e-3 is 5.5x
+    assert result["max_entry_rel_diff"] == pytest.approx(STAND_INS / s.gyro1.rotor_equatorial_inertia, rel=2e-3)
+    # the engine has no term the paper lacks: measured 5.4e-7 of the largest entry; 3e-6 is 5.5x
+    assert result["engine_only_max_rel_size"] <= 3e-6
 
 
 def test_and_keeps_matching_with_inertias_and_spin_perturbed(rng):
@@ -51,7 +61,7 @@ def test_and_keeps_matching_with_inertias_and_spin_perturbed(rng):
             f"platform.outer_frame_inertia=[{0.18 * f()}, {0.18 * f()}, {0.22 * f()}]",
         ]  # fmt: skip
         result = compare(paper_configuration("rest", overrides, real_frames=False))
-        assert result["max_entry_rel_diff"] <= 1e-3, overrides
+        assert result["max_entry_rel_diff"] == pytest.approx(STAND_INS / jgk, rel=2e-3), overrides  # as above
 
 
 def test_with_real_frames_the_differences_are_the_frames_inertia():
@@ -61,8 +71,9 @@ def test_with_real_frames_the_differences_are_the_frames_inertia():
     result = compare(s)
     jgk, inner = s.gyro1.rotor_equatorial_inertia, s.gyro1.inner_frame_inertia[1]
     expected = inner / (jgk + inner)
-    assert result["differing_entries"]["B[gyro1_inner_rate, gyro1_inner]"] == pytest.approx(expected, rel=0.02)
-    assert result["max_entry_rel_diff"] > 0.5
+    # measured 0.62466 against 0.625 (5.4e-4 off); 3e-3 is 5.5x
+    assert result["differing_entries"]["B[gyro1_inner_rate, gyro1_inner]"] == pytest.approx(expected, rel=3e-3)
+    assert result["max_entry_rel_diff"] > 0.5  # the frames' inertia is no detail: 0.82 measured
 
 
 def test_paper_model_command(tmp_path, capsys):
@@ -71,6 +82,7 @@ def test_paper_model_command(tmp_path, capsys):
     import json
 
     summary = json.loads(out.read_text())
-    assert summary["paper_model_ab_max_entry_rel_diff"] <= 1e-3
+    # the stand-in frames' 1.7e-5 (above), 6x; with the real frames 0.82
+    assert summary["paper_model_ab_max_entry_rel_diff"] <= 1e-4
     assert summary["paper_model_ab_max_entry_rel_diff_real_frames"] > 0.5
     assert "real gyro frames" in capsys.readouterr().out
