@@ -31,14 +31,15 @@ def test_exit_speed_is_thrust_impulse_over_mass_on_a_rigid_launcher():
     launch, s = launch_once("turret.elevation=0.0")
     assert launch["exit_time_s"] is not None
     ideal = launch["thrust_impulse_n_s"] / s.missiles.mass
-    assert launch["exit_speed_m_s"] == pytest.approx(ideal, rel=0.02)
+    assert launch["exit_speed_m_s"] == pytest.approx(ideal, rel=0.02)  # measured 0.58 % below: the friction
     # Raised rails at the default elevation: the losses are gravity's and friction's components along
     # the rail over the time on the rail, mu N with N = m g cos(theta).
     launch, s = launch_once()
     theta, mu = s.turret.elevation, s.missiles.rail_friction
     on_rail = launch["exit_time_s"] - launch["release_time_s"]
     expected = launch["thrust_impulse_n_s"] / s.missiles.mass - G * (math.sin(theta) + mu * math.cos(theta)) * on_rail
-    assert launch["exit_speed_m_s"] == pytest.approx(expected, rel=2e-3)
+    # the momentum balance along the rail, step by step: round-off only (measured 4e-15)
+    assert launch["exit_speed_m_s"] == pytest.approx(expected, rel=1e-9)
 
 
 def test_latched_missiles_stay_and_only_the_fired_one_leaves():
@@ -59,10 +60,11 @@ def test_latched_missiles_stay_and_only_the_fired_one_leaves():
     assert launch["missile"] == fired and launch["state"] == "gone"
     assert max(travel[fired]) >= s.missiles.rail_length  # it ran the whole rail
     for name in set(MISSILES) - {fired}:
-        # held by its latch (a soft equality): it moves by the latch's compliance only, microns
-        assert np.abs(travel[name]).max() < 1e-4, name
+        # held by its latch (a soft equality) from the equilibrium it starts at, on a fixed base: nothing
+        # loads it further; measured 7e-15 m (round-off), 1e-10 m leaves room for round-off only
+        assert np.abs(travel[name]).max() < 1e-10, name
     # the rail length over the mean speed: the stroke took about 2 L / v_exit (uniform acceleration; 10 %
-    # for the thrust's rise time and the friction)
+    # for the thrust's rise time and the friction: measured 2.5 %)
     on_rail = launch["exit_time_s"] - launch["release_time_s"]
     assert on_rail == pytest.approx(2 * s.missiles.rail_length / launch["exit_speed_m_s"], rel=0.1)
 
@@ -113,7 +115,8 @@ def test_mount_load_drops_by_the_missile_weight_when_it_leaves():
     weight = s.missiles.mass * G
     for body in loads:
         after = float(np.mean(loads[body][-500:]))
-        assert before[body] - after == pytest.approx(weight, rel=0.02), body
+        # static balance before and after: measured 2.3e-7 off the weight (what motion is left); 2e-6 is 9x
+        assert before[body] - after == pytest.approx(weight, rel=2e-6), body
 
 
 def test_model_is_restored_after_a_salvo():

@@ -63,7 +63,7 @@ def test_random_admissible_controls_for_one_second_raise_no_warning(rng):
         data.ctrl[:] = rng.uniform(low, high)
 
     result = gyromj.run(s, scene=scene, controller=random_controls)
-    assert result.summary.to_dict()["sim_time_s"] == pytest.approx(1.0)
+    assert result.summary.to_dict()["sim_time_s"] == pytest.approx(1.0)  # round-off of 1e4 steps: 9e-14
     assert [w.number for w in result.data.warning] == [0] * len(result.data.warning)
 
 
@@ -86,7 +86,8 @@ def test_parameters_arrive_unchanged_in_the_compiled_model():
         assert m.tendon_damping[m.tendon(f"pedestal_mount_{i + 1}").id] == p.mount_damping[i]
         assert m.tendon_stiffness[m.tendon(f"turret_mount_{i + 1}").id] == t.mount_stiffness[i]
         assert m.tendon_damping[m.tendon(f"turret_mount_{i + 1}").id] == t.mount_damping[i]
-    assert m.tendon_lengthspring[m.tendon("pedestal_mount_1").id][0] == pytest.approx(p.mount_length, abs=1e-12)
+    spring_length = m.tendon_lengthspring[m.tendon("pedestal_mount_1").id][0]
+    assert spring_length == pytest.approx(p.mount_length, abs=1e-12)  # round-off (4e-16)
     assert m.body("turret").mass[0] == 0.0  # the turret's mass is that of its parts
     assert m.body("turret_platform").mass[0] == t.platform_mass
     assert list(m.body("turret_platform").inertia) == t.platform_inertia
@@ -145,10 +146,10 @@ def test_mount_elements_sit_at_their_attachment_sites():
             ]
             assert ends == [f"{lower}_{i}", f"{body}_mount_{i}"]
             low, up = d.site(ends[0]).xpos, d.site(ends[1]).xpos
-            np.testing.assert_allclose(up - low, [0, 0, length], atol=1e-12)  # vertical elements
+            np.testing.assert_allclose(up - low, [0, 0, length], atol=1e-12)  # vertical; round-off (4e-16)
             # Horizontal position about the azimuth axis (turret) or S_w (pedestal).
             axis = d.xpos[m.body(body).id] if body == "pedestal" else d.site("pedestal_imu").xpos
-            np.testing.assert_allclose(up[:2] - axis[:2], [sx * a, sy * b], atol=1e-12)
+            np.testing.assert_allclose(up[:2] - axis[:2], [sx * a, sy * b], atol=1e-12)  # round-off (2e-16)
 
 
 @pytest.mark.parametrize("body", ["pedestal", "turret"])
@@ -162,7 +163,7 @@ def test_heave_pitch_tilt_stiffness_follow_from_the_element_positions(body):
     mujoco.mj_fullM(m, d, full)
     stiffness = -full @ dq  # K = -M d(qacc)/dq
     expected = element_stiffness(m, d, body, k)
-    # Centred differences of linear springs: agreement to ~1e-7 of the largest entry.
+    # Centred differences of linear springs: agreement to 1.7e-7 of the largest entry (measured); 1e-6 is 6x.
     np.testing.assert_allclose(stiffness, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
 
 
@@ -196,9 +197,11 @@ def test_turret_inertia_is_the_parallel_axis_sum_of_its_parts():
     inertia = sum(i + mm * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com)) for mm, c, i in parts)
 
     z, pitch, tilt = (dof(m, j) for j in ("turret_z", "turret_pitch", "turret_tilt"))
+    # the same sums in another order: round-off (measured 0 to 3e-15)
     assert full[z, z] == pytest.approx(mass, rel=1e-12)
     assert full[pitch, pitch] == pytest.approx(inertia[1, 1], rel=1e-10)  # I_vz (paper's pitch inertia)
     assert full[tilt, tilt] == pytest.approx(inertia[0, 0], rel=1e-10)  # I_vx
     assert full[pitch, tilt] == pytest.approx(inertia[0, 1], rel=1e-10)  # -I_vxz, non-zero off azimuth 0
     assert abs(inertia[0, 1]) > 1.0  # the configuration really couples pitch and tilt here
-    assert abs(full[z, pitch]) < 1e-9 and abs(full[z, tilt]) < 1e-9  # the motions are about S_v
+    # the motions are about S_v: zero but for round-off (measured 1.1e-13)
+    assert abs(full[z, pitch]) < 1e-9 and abs(full[z, tilt]) < 1e-9

@@ -23,8 +23,10 @@ def test_streaming_welch_equals_scipy(rng):
     used = segment // 2 * (welch.count + 1)  # the samples of the complete segments
     f, expected = signal.welch(x[:used], fs=fs, window="hann", nperseg=segment, noverlap=segment // 2, axis=0)
     assert welch.count == 40
-    assert np.allclose(welch.frequencies, f)
-    assert np.allclose(welch.psd(), expected, rtol=1e-10)
+    np.testing.assert_array_equal(welch.frequencies, f)  # the same bins: exact
+    # the same sums in another order: round-off, measured 2.5e-15 (np.allclose's default atol, 1e-8, was 3e-5
+    # of the smallest PSD value and hid the rtol)
+    np.testing.assert_allclose(welch.psd(), expected, rtol=1e-12, atol=0)
 
 
 def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
@@ -46,13 +48,14 @@ def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
     filtered = signal.sosfilt(signal.butter(4, 100.0, fs=1000.0, output="sos"), acc, axis=0)
     start, end = 1.2 - 1.0, 1.5 + 2.0
     inside = (t[1:] >= start - 1e-9) & (t[1:] <= end + 1e-9)
+    # the same arithmetic offline: measured exact; 1e-9 leaves room for the order of a streaming sum
     assert result.summary.to_dict()["sigma_accel_pedestal_pitch_rad_s2"] == pytest.approx(
         filtered[inside, 1].std(), rel=1e-9
     )
     assert result.summary.to_dict()["sigma_accel_pedestal_tilt_rad_s2"] == pytest.approx(
         filtered[inside, 0].std(), rel=1e-9
     )
-    assert result.summary.to_dict()["launcher_window_s"] == pytest.approx([start, min(end, t[-1])])
+    assert result.summary.to_dict()["launcher_window_s"] == pytest.approx([start, min(end, t[-1])])  # round-off
 
 
 def test_companions_and_merge():
@@ -72,7 +75,7 @@ def test_companions_and_merge():
         return (fake(seed, value), None, None)
 
     merged = merge(s, fake(4, 1.0), {"seed5": ok(5, 2.0), "seed6": ok(6, 3.0), CONTROL_OFF: ok(4, -5.0)}).to_dict()
-    assert merged[keys[0]] == pytest.approx(2.0)
+    assert merged[keys[0]] == pytest.approx(2.0)  # mean of 1, 2, 3: round-off
     assert merged[f"{keys[0]}_spread"] == pytest.approx(1.0)  # sample standard deviation over the seeds
     assert list(merged["launcher_per_seed"]) == ["4", "5", "6"]
     assert merged["isolation_db_control_off"] == {"1": -5.0}
