@@ -39,7 +39,9 @@ def test_every_subcommand_has_help(command):
 def test_every_scenario_prints_its_parameters_and_runs(name, tmp_path):
     status, out, err = call(["params", name])
     assert status == 0, err
-    assert len(out.splitlines()) > 100 and "road.class" in out  # every field, aliases included
+    printed = {line.split()[0] for line in out.splitlines() if line.strip()}
+    assert set(gyromj.load_scenario(name).flat()) <= printed  # every field (168), not just many lines
+    assert "road.class" in printed  # aliases included
     status, out, err = call(["run", name, "--duration", "0.01", "--no-log", "--summary-json", str(tmp_path / "s.json")])
     assert status == 0, err
     assert f"scenario {name}" in out
@@ -91,7 +93,8 @@ def test_export_mjcf_writes_a_file_mujoco_loads_as_the_same_model(name, tmp_path
         other = getattr(loaded, field)
         assert other.shape == value.shape, field
         value, other = value.astype(float), other.astype(float)
-        # MuJoCo's XML writer prints 6 significant digits: each number agrees to that precision
+        # MuJoCo's XML writer prints 6 significant digits: each number agrees to half a unit of the sixth,
+        # 5e-6 of its size (measured 3.3e-6 at worst, in key_qpos)
         scale = np.maximum(np.abs(value), 1e-3 if field.startswith(("key_", "qpos0")) else 1.0)
         assert np.all(np.abs(other - value) <= 5e-6 * scale + 1e-9), field
         compared += 1

@@ -46,7 +46,7 @@ def test_every_table_row_comes_from_this_runs_summaries(quick):
 def test_every_figure_is_drawn_by_this_run(quick):
     out, report, start = quick
     figures = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text())
-    assert len(figures) >= 30
+    assert len(figures) >= 30  # a regression guard: 38 in the quick run on 2026-12-17
     for figure in figures:
         path = out / figure
         assert path.is_file() and path.stat().st_mtime >= start, figure

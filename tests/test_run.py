@@ -44,7 +44,7 @@ def test_summary_json_has_the_stable_keys(tmp_path, capsys):
     for key in ("scenario", "seed", "sim_time_s", "wall_time_s", "realtime_factor", "peak_angle_rad", "peak_torque_nm"):
         assert key in summary
     assert summary["scenario"] == "bump" and summary["seed"] == 7
-    assert summary["sim_time_s"] == pytest.approx(0.2)
+    assert summary["sim_time_s"] == pytest.approx(0.2)  # round-off of the step count
     printed = capsys.readouterr().out
     assert "real time" in printed and "peak joint angles" in printed
     table = (Path(__file__).resolve().parents[1] / "docs" / "summary.md").read_text()
@@ -55,8 +55,11 @@ def test_summary_json_has_the_stable_keys(tmp_path, capsys):
 def test_the_bump_moves_the_launcher_and_a_flat_road_does_not():
     bump = gyromj.run(scenario("duration=1.0", name="bump")).summary.to_dict()["peak_angle_rad"]
     rest = gyromj.run(scenario("duration=1.0", "vehicle.speed=10.0", name="rest")).summary.to_dict()["peak_angle_rad"]
-    assert bump["vehicle_pitch"] > 1e-3  # a 5 cm bump over a 4 m wheelbase: about 10 mrad
-    assert rest["vehicle_pitch"] < 1e-6  # starts at the static equilibrium, nothing to excite
+    # a 5 cm bump under one axle of a 4 m wheelbase pitches a rigid chassis 12.5 mrad; through the
+    # suspension the peak is 3.8 mrad (measured): 1 mrad is well below it, and far above a flat road's
+    assert bump["vehicle_pitch"] > 1e-3
+    # starts at the static equilibrium, nothing to excite: measured 2.4e-7 rad (the equilibrium's residual)
+    assert rest["vehicle_pitch"] < 1e-6
 
 
 BAD_INPUTS = [

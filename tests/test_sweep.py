@@ -62,6 +62,7 @@ def test_a_failing_run_is_recorded_and_the_others_complete(tmp_path):
     assert len(failed) == 2 and all("does not exist" in r["error"] for r in failed)
     ok = [r for r in rows if r["status"] == "ok"]
     assert sorted(r["seed"] for r in ok) == ["0", "1"]
+    # the simulated time to round-off of the step count
     assert all(float(r["sim_time_s"]) == pytest.approx(0.2) and float(r["wall_time_s"]) > 0 for r in ok)
     assert ok[0]["platform_rms_error_rad"] != ok[1]["platform_rms_error_rad"]  # the seeds differ (sensor noise)
 
@@ -80,7 +81,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
     os.killpg(process.pid, signal.SIGINT)
     assert process.wait(timeout=60) == 130
     finished = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
-    assert 1 <= len(finished) < 6
+    assert 1 <= len(finished) < 6  # stopped after the first run finished, before the last
     assert all(json.loads(p.read_text())["status"] == "ok" for p in (out / "runs").glob("*.json"))
     assert main(["sweep", "rest", "--grid", "vehicle.speed=0,1,2,3,4,5", "--duration", "0.5", "--out", str(out)]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
