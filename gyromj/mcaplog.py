@@ -10,7 +10,9 @@ Topics:
 * ``/tf`` (``foxglove.FrameTransforms``): the whole body tree, world -> vehicle -> pedestal -> gimbal
   frames -> platform -> gyro gimbals -> rotors, pedestal -> turret -> turret platform -> rails ->
   missiles, plus ``road`` (the road sliding under the vehicle) and one ``gyroN_rotor_indicator`` per rotor;
+  the mount elements (``pedestal_mount_N``, ``turret_mount_N``) and the magnified twin (``magnified_*``);
 * ``/scene`` (``foxglove.SceneUpdate``): the visible geometry, frame-locked, sent once;
+  ``/scene/magnified``: the twin's geometry (gyromj.foxscene), sent once;
 * ``/platform/state`` (inertial attitude and rate, with ``error``, ``reference`` and ``gimbal``
   sub-messages), ``/gyros/state``, ``/motors/torque``, ``/launcher/state``: protobuf messages
   ``gyromj.PlatformState`` ... of doubles (field trees in :mod:`gyromj.signals`, encoded a block at a
@@ -39,7 +41,7 @@ from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
 from gyromj.errors import PhysicsError
-from gyromj.foxscene import TransformTree, scene_update
+from gyromj.foxscene import TransformTree, magnified_scene_update, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
@@ -48,6 +50,12 @@ from gyromj.summary import LogRecord, RunSummary
 from gyromj.supervise import die_with_parent, ignore_interrupts, interrupts_held
 
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
+# The default rates of the signal topics and of /tf: the viewers warn of topics above 60 Hz, and their
+# plots preload every message of a topic. A 60 s default log, measured in Lichtblick (headless, 2 cores:
+# scripts/viewer.py): at the control rate (1 kHz) 48 MB, 595 MB of JavaScript heap and 161 s until every
+# plot is drawn; at 50 Hz 6.3 MB, 339 MB and 88 s (both with transform preloading). The full rate stays
+# one option away (--signal-rate 1000).
+DEFAULT_SIGNAL_RATE_HZ = 50.0
 DEFAULT_TF_RATE_HZ = 50.0
 # Chunks end every FLUSH_EVERY_S of simulated time; with the writer's lag (about a block of BLOCK_ROWS
 # samples in the pipe and one being filled, 0.1 s at the default 1 kHz), a killed run loses less than
@@ -88,6 +96,7 @@ class _Writer:
         self.tree = TransformTree(scene)
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         scene_channel = SceneUpdateChannel("/scene", context=self.context)
+        magnified_channel = SceneUpdateChannel("/scene/magnified", context=self.context)
         self.layouts = {topic: MessageLayout(name, tree) for topic, (name, tree) in TOPICS.items()}
         schema_data = file_descriptor_set(list(self.layouts.values()))
         self.channels = {
@@ -106,6 +115,7 @@ class _Writer:
         for name, media_type, data in setup["attachments"]:
             self.writer.attach(log_time=t0, create_time=t0, name=name, media_type=media_type, data=data)
         scene_channel.log(scene_update(scene, t0), log_time=t0)
+        magnified_channel.log(magnified_scene_update(scene, t0), log_time=t0)
 
     def write_block(self, rows: np.ndarray, snaps: list) -> None:
         """Encode and write one block in time order, ending a chunk every FLUSH_EVERY_S."""
@@ -173,12 +183,13 @@ def _writer_main(conn, setup: dict[str, Any]) -> None:
 class LogOptions:
     """What a run's log is to be. path: the MCAP file; scenario_source: the scenario's TOML text (kept
     in the log); signal_every / tf_every: log the signals / transforms every that many control periods
-    (tf_every None: DEFAULT_TF_RATE_HZ); force: replace an existing file (once the new one is complete);
+    (None: DEFAULT_SIGNAL_RATE_HZ / DEFAULT_TF_RATE_HZ, or the control rate where it is lower);
+    force: replace an existing file (once the new one is complete);
     live / live_port: also serve the channels to Foxglove on ws://127.0.0.1:live_port."""
 
     path: Path
     scenario_source: str = ""
-    signal_every: int = 1
+    signal_every: int | None = None
     tf_every: int | None = None
     force: bool = False
     live: bool = False
@@ -207,9 +218,12 @@ class McapLog:
         self.writing = partial_path(path)
         self.claim = Claim(self.writing)
         ctrl_hz = 1.0 / scene.scenario.sim.ctrl_dt
-        self.signal_every = options.signal_every
-        tf_every = options.tf_every
-        self.tf_every = tf_every if tf_every is not None else max(1, round(ctrl_hz / DEFAULT_TF_RATE_HZ))
+
+        def every(given: int | None, default_hz: float) -> int:
+            return given if given is not None else max(1, round(ctrl_hz / default_hz))
+
+        self.signal_every = every(options.signal_every, DEFAULT_SIGNAL_RATE_HZ)
+        self.tf_every = every(options.tf_every, DEFAULT_TF_RATE_HZ)
         self.signals = Signals(scene)
         self.tree = TransformTree(scene)
         self.rows = np.empty((BLOCK_ROWS, self.signals.width))

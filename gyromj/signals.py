@@ -40,6 +40,7 @@ GYRO_STATE: dict[str, Any] = {
     **{name: D for name in GYRO_GIMBALS},
     **{f"{name}_rate": D for name in GYRO_GIMBALS},
     "gyro1_spin_rate": D, "gyro2_spin_rate": D, "gyro1_spin_torque": D, "gyro2_spin_torque": D,
+    "gyro1_spin_deviation": D, "gyro2_spin_deviation": D,  # spin rate - n_g [rad/s]
 }  # fmt: skip
 MOTOR_TORQUES: dict[str, Any] = {
     name: {"command": D, "applied": D, "feedforward": D, "correction": D} for name in CORRECTION_MOTORS
@@ -95,6 +96,7 @@ class Signals:
             )
         }
         self.actuator = {name: m.actuator(name).id for name in (*CORRECTION_MOTORS, *SPIN_JOINTS)}
+        self.spin_rate = (scene.scenario.gyro1.spin_rate, scene.scenario.gyro2.spin_rate)  # n_g [rad/s]
         self.road = {c: int(m.body(f"road_{c}").mocapid[0]) for c in CORNERS}
         # The row layout of gather(): time, then whole arrays in this order.
         sizes = {
@@ -165,6 +167,7 @@ class Signals:
         for i, name in enumerate(SPIN_JOINTS, start=1):
             gyros[f"gyro{i}_spin_rate"] = v(name)
             gyros[f"gyro{i}_spin_torque"] = force[:, self.actuator[name]]
+            gyros[f"gyro{i}_spin_deviation"] = v(name) - self.spin_rate[i - 1]
         motors = {}
         for i, name in enumerate(CORRECTION_MOTORS):
             a = self.actuator[name]

@@ -31,6 +31,10 @@
       <default class="launcher_visual">
         <geom rgba="0.45 0.5 0.36 1"/>
       </default>
+      <!-- Translucent casings: the gyro platform inside the pedestal and the missiles in the rail guide show. -->
+      <default class="casing_visual">
+        <geom rgba="0.45 0.5 0.36 0.3"/>
+      </default>
       <default class="missile_visual">
         <geom type="cylinder" rgba="0.85 0.85 0.8 1"/>
       </default>
@@ -98,7 +102,7 @@
         <joint name="pedestal_z" type="slide" axis="0 0 1"/>
         <joint name="pedestal_pitch" type="hinge" axis="0 1 0"/>
         <joint name="pedestal_tilt" type="hinge" axis="1 0 0"/>
-        <geom name="pedestal_body" type="box" size="1 1 1" class="launcher_visual"/>
+        <geom name="pedestal_body" type="box" size="1 1 1" class="casing_visual"/>
         <site name="pedestal_imu" class="imu"/>
         <site name="pedestal_mount_1"/>
         <site name="pedestal_mount_2"/>
@@ -131,7 +135,7 @@
             <!-- Four-rail guide system (m_pr), raised by the elevation theta_pv. Rails along its x. -->
             <body name="rail_guide">
               <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
-              <geom name="rail_guide_body" type="box" size="1 1 1" class="launcher_visual"/>
+              <geom name="rail_guide_body" type="box" size="1 1 1" class="casing_visual"/>
               <body name="missile_1">
                 <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
                 <joint name="missile_1_rail" type="slide" axis="1 0 0"/>
