@@ -35,7 +35,7 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
     """A short logged run; returns the scene and, per control period, the raw state the log should hold."""
     s = scenario("duration=0.25", *overrides, name=name)
     scene = build(s)
-    log = McapLog(scene, LogOptions(path, f"# test\nname = '{name}'\n"))
+    log = McapLog(scene, LogOptions(path, f"# test\nname = '{name}'\n", signal_every=1))  # every control period
     m = scene.model
     states = []
 
@@ -356,6 +356,14 @@ def test_run_restores_the_signal_handlers():
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert main(["run", "rest", "--duration", "0.01", "--no-log"]) == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_the_committed_layout_is_the_one_gyromj_makes():
+    # foxglove/gyromj-layout.json is written by scripts/make_layout.py from gyromj.foxlayout; an edit by
+    # hand would be lost at the next make
+    from gyromj.foxlayout import layout
+
+    assert json.loads((REPO / "foxglove" / "gyromj-layout.json").read_text()) == layout()
 
 
 def test_layout_titles_are_under_the_keys_the_viewers_read():
