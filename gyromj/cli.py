@@ -124,7 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     s = _load(args)
     summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
-    signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", 1)
+    signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", None)
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
     if args.no_log and (args.out or args.live):
         raise ValueError("--no-log cannot be combined with --out or --live")
@@ -507,7 +507,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
     p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
                    help="port of --live, on 127.0.0.1 only (1024-65535, default 8765)")  # fmt: skip
-    p.add_argument("--signal-rate", type=float, metavar="HZ", help="signal logging rate (default: the control rate)")
+    p.add_argument(
+        "--signal-rate",
+        type=float,
+        metavar="HZ",
+        help="signal logging rate (default 50 Hz, which viewers plot smoothly; 1000, the control rate, for analysis)",
+    )
     p.add_argument("--tf-rate", type=float, metavar="HZ", help="transform logging rate (default: 50 Hz)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
     p.add_argument("--seed", type=int, metavar="N", help="seed (overrides the scenario)")

@@ -258,7 +258,8 @@ def test_sigint_at_start_up_exits_130_without_a_traceback(tmp_path, delay_s):
     assert "gyromj run: interrupted" in err, err
     assert not list(tmp_path.glob("*.partial"))
     logs = (out, out.with_name("early.control-off.mcap"))
-    if "nothing was written" in err:  # stopped before the first step
+    if "gyromj run: interrupted during start-up" in err:  # the run stopped before its first step (a
+        # companion that had not begun says "nothing was written" of itself, while the run's log is kept)
         assert not any(log.exists() for log in logs)
     for log in logs:
         assert not log.exists() or scan(log).closed, f"{log} left unclosed"

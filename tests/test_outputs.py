@@ -130,7 +130,9 @@ def test_a_full_disk_gets_one_line_and_keeps_what_was_written(tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
 
     proc = subprocess.run(
-        [GYROMJ, "run", "rest", "--duration", "5", "--out", "full.mcap", "--summary-json", str(summary)],
+        # at the control rate the 300 kB fill within a simulated second, before the first progress line
+        [GYROMJ, "run", "rest", "--duration", "5", "--signal-rate", "1000", "--out", "full.mcap",
+         "--summary-json", str(summary)],
         cwd=tmp_path, capture_output=True, text=True, preexec_fn=small_disk, timeout=300,
     )  # fmt: skip
     assert proc.returncode == EXIT_WRITE_FAILED
