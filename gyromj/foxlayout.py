@@ -50,7 +50,14 @@ def plot(title: str, unit: str, series: list[tuple[str, str]]) -> dict[str, Any]
 
 
 def three_d(
-    title: str, follow: str, distance: float, shown: str, hidden: str, hidden_frames: list[str], axis_scale: float
+    title: str,
+    follow: str,
+    distance: float,
+    shown: str,
+    hidden: str,
+    hidden_frames: list[str],
+    axis_scale: float,
+    phi: float = 60.0,
 ) -> dict[str, Any]:
     """A 3D panel following a frame's position, drawing the geometry topic shown and not hidden, without
     the axes of hidden_frames, and without the lines the viewer draws from each frame to its parent."""
@@ -59,7 +66,7 @@ def three_d(
             "cameraState": {
                 "distance": distance,
                 "perspective": True,
-                "phi": 60.0,
+                "phi": phi,
                 "thetaOffset": 135.0,
                 "targetOffset": [0, 0, 0],
                 "target": [0, 0, 0],
@@ -99,11 +106,12 @@ def layout() -> dict[str, Any]:
         "3D!platform": three_d(
             f"Platform close-up, deviations x{MAGNIFICATION:g} (3D)",
             twin_name("platform"),
-            0.9,
+            0.8,
             "/scene/magnified",
             "/scene",
             list(TWIN_FRAMES),  # the true frames, where the twin is drawn
             0.04,  # the other frames' axes stay small at close range
+            phi=72.0,  # from the side, where a tilt against the reference disc shows
         ),
         "Plot!platform_attitude": plot(
             "Platform inertial attitude (world frame, z-y-x Euler)",
@@ -150,7 +158,7 @@ def layout() -> dict[str, Any]:
             ],
         ),
         "Plot!launcher_acc": plot(
-            "Launcher inertial angular acceleration (body axes)",
+            "Launcher inertial angular acceleration (world axes)",
             "acceleration [rad/s²]",
             [
                 ("/launcher/state.pedestal.pitch_acc", "ped. pitch"),

@@ -297,8 +297,11 @@ def magnified_scene_update(scene: Scene, t_ns: int) -> fm.SceneUpdate:
     stamp = timestamp(t_ns)
     bodies = {m.body(name).id for name in ("platform", *TWIN_BODIES)}
     per_frame = _body_geometry(
-        m, bodies, lambda geom, body: twin_name(_marker_frame(geom, body)), see_through={"payload_box"}
-    )  # the payload box would hide the gyroscopes
+        m,
+        bodies,
+        lambda geom, body: twin_name(_marker_frame(geom, body)),
+        see_through={"payload_box", *(f"gyro{i}_{part}_frame" for i in (1, 2) for part in ("outer", "inner"))},
+    )  # the payload box would hide the gyroscopes, their frames the rotors' markers
     entities = [
         fm.SceneEntity(timestamp=stamp, frame_id=frame, id=frame, frame_locked=True, **prims)
         for frame, prims in per_frame.items()

@@ -52,9 +52,9 @@ from gyromj.supervise import die_with_parent, ignore_interrupts, interrupts_held
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
 # The default rates of the signal topics and of /tf: the viewers warn of topics above 60 Hz, and their
 # plots preload every message of a topic. A 60 s default log, measured in Lichtblick (headless, 2 cores:
-# scripts/viewer.py): at the control rate (1 kHz) 48 MB, 595 MB of JavaScript heap and 161 s until every
-# plot is drawn; at 50 Hz 6.3 MB, 339 MB and 88 s (both with transform preloading). The full rate stays
-# one option away (--signal-rate 1000).
+# scripts/viewer.py; docs/design.md): at the control rate (1 kHz) 48 MB, 683 MB of JavaScript heap and
+# 231 s until every plot is drawn; at 50 Hz 6.3 MB, 422 MB and 106 s. The full rate stays one option away
+# (--signal-rate 1000).
 DEFAULT_SIGNAL_RATE_HZ = 50.0
 DEFAULT_TF_RATE_HZ = 50.0
 # Chunks end every FLUSH_EVERY_S of simulated time; with the writer's lag (about a block of BLOCK_ROWS

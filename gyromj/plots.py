@@ -75,9 +75,9 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     missing = [t for t in TOPICS if t not in series]
     if missing:
         raise ValueError(f"{log}: no messages on {', '.join(missing)}; is it a gyromj log?")
-    title = f"{info.metadata.get('gyromj.run', {}).get('scenario', log.stem)}" + (
-        "" if info.closed else " (log not closed)"
-    )
+    run = info.metadata.get("gyromj.run", {})
+    rate = f", sampled at {float(run['signal_rate_hz']):g} Hz" if "signal_rate_hz" in run else ""
+    title = f"{run.get('scenario', log.stem)}{rate}" + ("" if info.closed else " (log not closed)")
     written = []
 
     p = series["/platform/state"]

@@ -287,7 +287,6 @@ def open_log(
                         shots.append(str(out / f"2-{key.replace('!', '-')}.png"))
                         window.screenshot(path=shots[-1])
             logs_at_load = {key: _panel_logs(page, w) for key, w in windows().items() if key.startswith("3D!")}
-            frames = {key: _frame_count(page, w) for key, w in windows().items() if key.startswith("3D!")}
             logs_after = {}
             if seek is not None:
                 slider = page.locator('[data-testid="playback-slider"]').first
@@ -297,7 +296,12 @@ def open_log(
                 if out is not None:
                     shots.append(str(out / f"3-seek-{seek:g}.png"))
                     page.screenshot(path=shots[-1])
+                    for key, window in windows().items():
+                        if key.startswith("3D!"):
+                            shots.append(str(out / f"3-seek-{seek:g}-{key.replace('!', '-')}.png"))
+                            window.screenshot(path=shots[-1])
                 logs_after = {key: _panel_logs(page, w) for key, w in windows().items() if key.startswith("3D!")}
+            frames = {key: _frame_count(page, w) for key, w in windows().items() if key.startswith("3D!")}
             panels = []
             for key, window in windows().items():
                 title = window.locator('[data-testid="mosaic-drag-handle"] .MuiTypography-root').first

@@ -373,3 +373,59 @@ def test_layout_titles_are_under_the_keys_the_viewers_read():
     for key, config in layout["configById"].items():
         assert "title" not in config, key
         assert config.get("foxglovePanelTitle") and config["foxglovePanelTitle"] == config["lichtblickPanelTitle"], key
+
+
+def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
+    # The twin's platform turns by MAGNIFICATION x the platform's inertial deviation from its reference
+    # (a rotation angle), and each twin gyro gimbal by MAGNIFICATION x its joint angle, about the same
+    # axes; the root holds the reference attitude at the platform's position.
+    from gyromj.foxscene import MAGNIFICATION, TransformTree
+    from gyromj.model import set_platform_attitude
+
+    scene = build(scenario(name="bump"))
+    d = scene.make_data()
+    yaw, pitch, roll = 1e-3, -2e-3, 0.5e-3
+    set_platform_attitude(scene.model, d, (yaw, pitch, roll))
+    scene.control.reference[:3] = [roll, pitch, 0.0]  # the reference differs in yaw only
+    d.qpos[scene.model.joint("gyro1_outer").qposadr[0]] = 2e-3
+    mujoco.mj_kinematics(scene.model, d)
+    mujoco.mj_sensorPos(scene.model, d)
+    tree = TransformTree(scene)
+    frames = {child: (parent, p, q) for parent, child, p, q in tree.frames(tree.snapshot(d))}
+    parent, position, reference = frames["magnified"]
+    assert parent == "world"
+    np.testing.assert_allclose(position, d.xpos[scene.model.body("platform").id], atol=1e-15)  # copied
+    expected = Rotation.from_euler("ZYX", [0.0, pitch, roll])
+    assert (Rotation.from_quat(reference, scalar_first=True).inv() * expected).magnitude() < 1e-12  # round-off
+    twin = Rotation.from_quat(frames["magnified_platform"][2], scalar_first=True).as_rotvec()
+    # the deviation is a 1e-3 rad turn (the yaw) about the world's z seen from the reference; x100 it is
+    # 0.1 rad about the same axis. The gimbals' set-up (fixed-point iteration to 1e-12) bounds the agreement
+    deviation = (expected.inv() * Rotation.from_euler("ZYX", [yaw, pitch, roll])).as_rotvec()
+    assert np.linalg.norm(deviation) == pytest.approx(yaw, rel=1e-6)  # a turn of the yaw's size
+    np.testing.assert_allclose(twin, MAGNIFICATION * deviation, rtol=0, atol=1e-9)
+    outer = Rotation.from_quat(frames["magnified_gyro1_outer_frame"][2], scalar_first=True).as_rotvec()
+    axis = scene.model.joint("gyro1_outer").axis
+    np.testing.assert_allclose(outer, MAGNIFICATION * 2e-3 * axis, atol=1e-12)  # round-off
+
+
+def test_the_mount_frames_point_along_their_elements():
+    # Each mount element's frame sits at its lower end, its z axis at the upper end: the coil drawn on
+    # it stands where MuJoCo's tendon is.
+    from gyromj.foxscene import TransformTree, mount_elements
+
+    scene = build(scenario(name="bump"))
+    d = scene.make_data()
+    d.qpos[scene.model.joint("pedestal_pitch").qposadr[0]] += 0.02  # tilted, so that z is not trivially up
+    mujoco.mj_kinematics(scene.model, d)
+    tree = TransformTree(scene)
+    frames = {child: (parent, p, q) for parent, child, p, q in tree.frames(tree.snapshot(d))}
+    elements = mount_elements(scene.model)
+    assert len(elements) == 8  # four under the pedestal, four under the turret
+    for name, lower, upper in elements:
+        parent, position, quat = frames[name]
+        body = scene.model.body(parent).id
+        rot = d.xmat[body].reshape(3, 3)
+        np.testing.assert_allclose(d.xpos[body] + rot @ position, d.site_xpos[lower], atol=1e-12)
+        z_world = rot @ Rotation.from_quat(quat, scalar_first=True).apply([0.0, 0.0, 1.0])
+        along = d.site_xpos[upper] - d.site_xpos[lower]
+        np.testing.assert_allclose(z_world, along / np.linalg.norm(along), atol=1e-12)  # round-off
