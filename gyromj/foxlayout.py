@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from gyromj.foxscene import MAGNIFICATION, TWIN_BODIES, twin_name
+from gyromj.foxscene import TWIN_BODIES, twin_name
 from gyromj.names import CORRECTION_MOTORS
 
 # The frames the magnified twin copies (gyromj.foxscene), its root included
@@ -104,7 +104,7 @@ def layout() -> dict[str, Any]:
             "Mechanism (3D)", "pedestal", 9.0, "/scene", "/scene/magnified", [twin_name(n) for n in TWIN_FRAMES], 0.15
         ),
         "3D!platform": three_d(
-            f"Platform close-up, deviations x{MAGNIFICATION:g} (3D)",
+            "Platform close-up, deviations magnified (3D)",  # by the log's --magnify, labelled in the view
             twin_name("platform"),
             0.8,
             "/scene/magnified",

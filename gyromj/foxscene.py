@@ -12,7 +12,8 @@ out, while their tilt follows the bodies.
 
 The magnified twin: the platform's attitude is held within a milliradian, which no view shows at true
 scale. A second tree (frames ``magnified_*``, geometry on ``/scene/magnified``) draws the platform, its
-payload and the gyroscopes with every deviation scaled by ``MAGNIFICATION``: the platform's inertial
+payload and the gyroscopes with every deviation scaled by a magnification (``DEFAULT_MAGNIFICATION``,
+or the log's ``--magnify``; a label in the twin says which): the platform's inertial
 deviation from its reference attitude (the twin's root, ``magnified``, holds the reference attitude at
 the platform's position), and each gyro gimbal's angle from its null.
 """
@@ -32,7 +33,7 @@ from gyromj.road import RoadProfile
 from gyromj.rotations import quat_mul
 
 INDICATOR_RATIO = 200
-MAGNIFICATION = 100.0
+DEFAULT_MAGNIFICATION = 100.0  # 1 mrad shows as 0.1 rad
 MAGNIFIED = "magnified"  # the twin's root frame; its frames are MAGNIFIED + "_" + body
 # The bodies of the twin below the platform, each with its parent's pose and its gimbal joint (if any)
 TWIN_BODIES = (
@@ -94,9 +95,10 @@ class TransformTree:
     """Parent-relative poses of every body, the mount elements and the magnified twin, as
     ``foxglove.FrameTransforms``."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, magnification: float = DEFAULT_MAGNIFICATION):
         m = scene.model
         self.scene = scene
+        self.magnification = magnification
         self.children = np.arange(1, m.nbody)
         self.parents = m.body_parentid[1:].copy()
         self.pairs = list(zip(self.parents.tolist(), self.children.tolist()))
@@ -185,7 +187,7 @@ class TransformTree:
         deviation = np.zeros(3)  # q_reference * quat(deviation) = q_platform
         mujoco.mju_subQuat(deviation, snap.platform_quat, reference)
         magnified = np.array([1.0, 0.0, 0.0, 0.0])
-        mujoco.mju_quatIntegrate(magnified, deviation, MAGNIFICATION)
+        mujoco.mju_quatIntegrate(magnified, deviation, self.magnification)
         out = [
             ("world", MAGNIFIED, snap.xpos[self.platform].tolist(), reference.tolist()),
             (MAGNIFIED, twin_name("platform"), [0.0, 0.0, 0.0], magnified.tolist()),
@@ -194,7 +196,7 @@ class TransformTree:
             if gimbal is None:
                 out.append((parent, child, pos, rest.tolist()))
             else:
-                turn = np.array(_about(axis, MAGNIFICATION * snap.gimbals[gimbal]))
+                turn = np.array(_about(axis, self.magnification * snap.gimbals[gimbal]))
                 out.append((parent, child, pos, quat_mul(rest[None], turn[None])[0].tolist()))
         for (name, parent, _, axis), angle in zip(self.rotors, snap.spin):
             out.append((twin_name(parent), twin_name(name), [0.0, 0.0, 0.0], _about(axis, angle / INDICATOR_RATIO)))
@@ -290,9 +292,9 @@ def scene_update(scene: Scene, t_ns: int) -> fm.SceneUpdate:
     return fm.SceneUpdate(entities=entities)
 
 
-def magnified_scene_update(scene: Scene, t_ns: int) -> fm.SceneUpdate:
+def magnified_scene_update(scene: Scene, t_ns: int, magnification: float = DEFAULT_MAGNIFICATION) -> fm.SceneUpdate:
     """The magnified twin's geometry (``/scene/magnified``): the platform, payload and gyroscopes on the
-    ``magnified_*`` frames, and the reference attitude as a translucent disc (the panel's title says x100)."""
+    ``magnified_*`` frames, the reference attitude as a translucent disc, and a label with the magnification."""
     m = scene.model
     stamp = timestamp(t_ns)
     bodies = {m.body(name).id for name in ("platform", *TWIN_BODIES)}
@@ -314,8 +316,18 @@ def magnified_scene_update(scene: Scene, t_ns: int) -> fm.SceneUpdate:
         top_scale=1.0,
         color=fm.Color(r=0.3, g=0.55, b=0.9, a=0.25),
     )
+    label = fm.TextPrimitive(
+        pose=_pose([0.0, -radius, 0.0], [1.0, 0.0, 0.0, 0.0]),
+        billboard=True,
+        font_size=13.0,
+        scale_invariant=True,
+        color=fm.Color(r=0.1, g=0.2, b=0.45, a=1.0),
+        text=f"deviations x{magnification:g}",
+    )
     entities.append(
-        fm.SceneEntity(timestamp=stamp, frame_id=MAGNIFIED, id=MAGNIFIED, frame_locked=True, cylinders=[disc])
+        fm.SceneEntity(
+            timestamp=stamp, frame_id=MAGNIFIED, id=MAGNIFIED, frame_locked=True, cylinders=[disc], texts=[label]
+        )
     )
     return fm.SceneUpdate(entities=entities)
 

@@ -41,7 +41,7 @@ from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
 from gyromj.errors import PhysicsError
-from gyromj.foxscene import TransformTree, magnified_scene_update, scene_update
+from gyromj.foxscene import DEFAULT_MAGNIFICATION, TransformTree, magnified_scene_update, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
@@ -93,7 +93,7 @@ class _Writer:
                 name="gyromj", host="127.0.0.1", port=setup["live_port"], context=self.context
             )
         self.signals = Signals(scene)
-        self.tree = TransformTree(scene)
+        self.tree = TransformTree(scene, setup["magnification"])
         self.tf = FrameTransformsChannel("/tf", context=self.context)
         scene_channel = SceneUpdateChannel("/scene", context=self.context)
         magnified_channel = SceneUpdateChannel("/scene/magnified", context=self.context)
@@ -115,7 +115,7 @@ class _Writer:
         for name, media_type, data in setup["attachments"]:
             self.writer.attach(log_time=t0, create_time=t0, name=name, media_type=media_type, data=data)
         scene_channel.log(scene_update(scene, t0), log_time=t0)
-        magnified_channel.log(magnified_scene_update(scene, t0), log_time=t0)
+        magnified_channel.log(magnified_scene_update(scene, t0, setup["magnification"]), log_time=t0)
 
     def write_block(self, rows: np.ndarray, snaps: list) -> None:
         """Encode and write one block in time order, ending a chunk every FLUSH_EVERY_S."""
@@ -185,7 +185,8 @@ class LogOptions:
     in the log); signal_every / tf_every: log the signals / transforms every that many control periods
     (None: DEFAULT_SIGNAL_RATE_HZ / DEFAULT_TF_RATE_HZ, or the control rate where it is lower);
     force: replace an existing file (once the new one is complete);
-    live / live_port: also serve the channels to Foxglove on ws://127.0.0.1:live_port."""
+    live / live_port: also serve the channels to Foxglove on ws://127.0.0.1:live_port; magnification: of
+    the deviations in the magnified twin (gyromj.foxscene)."""
 
     path: Path
     scenario_source: str = ""
@@ -194,6 +195,7 @@ class LogOptions:
     force: bool = False
     live: bool = False
     live_port: int = 8765
+    magnification: float = DEFAULT_MAGNIFICATION
 
 
 class McapLog:
@@ -223,6 +225,7 @@ class McapLog:
             return given if given is not None else max(1, round(ctrl_hz / default_hz))
 
         self.signal_every = every(options.signal_every, DEFAULT_SIGNAL_RATE_HZ)
+        self.magnification = options.magnification
         self.tf_every = every(options.tf_every, DEFAULT_TF_RATE_HZ)
         self.signals = Signals(scene)
         self.tree = TransformTree(scene)
@@ -239,6 +242,7 @@ class McapLog:
             "tf_every": self.tf_every,
             "live": options.live,
             "live_port": options.live_port,
+            "magnification": options.magnification,
             "metadata": self._metadata(),
             "attachments": self._attachments(options.scenario_source),
             "parent": os.getpid(),
@@ -292,6 +296,7 @@ class McapLog:
             "ctrl_dt_s": repr(s.sim.ctrl_dt),
             "signal_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.signal_every)),
             "tf_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.tf_every)),
+            "magnification": repr(self.magnification),
         }
         return {METADATA_RUN: run, METADATA_PARAMETERS: {k: json.dumps(v) for k, v in s.flat().items()}}
 

@@ -307,6 +307,28 @@ def test_output_paths_are_checked_and_logs_never_half_overwritten(tmp_path, caps
     assert not (tmp_path / "old.mcap.partial").exists()
     assert main([*args, "--tf-rate", "30"]) == EXIT_BAD_INPUT
     assert "--tf-rate must divide" in capsys.readouterr().err
+    for bad in ("0", "nan", "1e5"):
+        assert main([*args, "--magnify", bad, "--out", str(tmp_path / "m.mcap")]) == EXIT_BAD_INPUT
+        assert "--magnify must be a number from 1 to 10000" in capsys.readouterr().err
+    assert not (tmp_path / "m.mcap").exists()
+
+
+def test_the_log_says_its_rates_and_magnification(tmp_path):
+    # the defaults (50 Hz signals and transforms, x100) and a user's choice both land in gyromj.run
+    default, chosen = tmp_path / "default.mcap", tmp_path / "chosen.mcap"
+    assert main(["run", "rest", "--duration", "0.2", "--out", str(default)]) == 0
+    args = ["--signal-rate", "1000", "--tf-rate", "100", "--magnify", "20"]
+    assert main(["run", "rest", "--duration", "0.2", "--out", str(chosen), *args]) == 0
+    for path, (signals, tf, magnification) in ((default, (50.0, 50.0, 100.0)), (chosen, (1000.0, 100.0, 20.0))):
+        info = scan(path)
+        run = info.metadata["gyromj.run"]
+        assert (float(run["signal_rate_hz"]), float(run["tf_rate_hz"]), float(run["magnification"])) == (
+            signals,
+            tf,
+            magnification,
+        )
+        # 0.2 s at the signal rate: one sample per period from t = 0 (the last period's sample included)
+        assert info.message_counts["/platform/state"] == round(0.2 * signals), path
 
 
 def test_default_log_goes_to_a_new_file_under_runs(tmp_path, monkeypatch, capsys):
@@ -379,7 +401,9 @@ def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
     # The twin's platform turns by MAGNIFICATION x the platform's inertial deviation from its reference
     # (a rotation angle), and each twin gyro gimbal by MAGNIFICATION x its joint angle, about the same
     # axes; the root holds the reference attitude at the platform's position.
-    from gyromj.foxscene import MAGNIFICATION, TransformTree
+    from gyromj.foxscene import TransformTree
+
+    MAGNIFICATION = 30.0  # not the default, which must not be hard-wired
     from gyromj.model import set_platform_attitude
 
     scene = build(scenario(name="bump"))
@@ -390,7 +414,7 @@ def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
     d.qpos[scene.model.joint("gyro1_outer").qposadr[0]] = 2e-3
     mujoco.mj_kinematics(scene.model, d)
     mujoco.mj_sensorPos(scene.model, d)
-    tree = TransformTree(scene)
+    tree = TransformTree(scene, MAGNIFICATION)
     frames = {child: (parent, p, q) for parent, child, p, q in tree.frames(tree.snapshot(d))}
     parent, position, reference = frames["magnified"]
     assert parent == "world"
