@@ -11,7 +11,9 @@ each as steps/s, real-time factor and ratio to the bare engine; the time to line
 LQR; the process's peak memory. ``--sweep-runs N`` adds the sweep throughput (runs per minute) of N
 runs on 1 and on 2 local workers, beside the machine's own ceiling: the bare engine's throughput on 2
 processes over 1. ``--long S`` compares the peak memory of a logged run of S simulated
-seconds with one of 20 s (each in its own process).
+seconds with one of 20 s (each in its own process). ``--breakdown`` adds where a logged control period's
+time goes: each run component (controller, road, salvo, statistics, peaks, the log's hand-off), the
+engine, and the loop itself (the divergence check).
 """
 
 from __future__ import annotations
@@ -55,6 +57,62 @@ def loop(s: Scenario, log_path: Path | None, log_class=None) -> tuple[float, obj
     if log:
         log.close()
     return time.perf_counter() - start, log
+
+
+class _Timed:
+    """A run component whose per-period hooks are timed (perf_counter around each call, the wrapper's
+    own ~0.2 us included)."""
+
+    def __init__(self, component: object):
+        self.name = type(component).__name__
+        self.seconds = 0.0
+        for hook in ("start", "summary", "end"):
+            if callable(getattr(component, hook, None)):
+                setattr(self, hook, getattr(component, hook))
+        for hook in ("before_step", "after_step"):
+            call = getattr(component, hook, None)
+            if callable(call):
+                setattr(self, hook, self._timed(call))
+
+    def _timed(self, call):
+        clock = time.perf_counter
+
+        def timed(d) -> None:
+            start = clock()
+            call(d)
+            self.seconds += clock() - start
+
+        return timed
+
+
+def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
+    """Where a logged control period's time goes, in us per period: each component's hooks (its Python
+    and the MuJoCo calls it makes), the engine's forward pass and steps, the divergence check, and the
+    loop itself (the hooks' dispatch, the stop poll: the remainder of the wall time)."""
+    from gyromj.assembly import assemble
+    from gyromj.mcaplog import LogOptions, McapLog
+    from gyromj.model import build
+    from gyromj.simulate import loop as run_loop
+
+    scene = build(s)
+    log = McapLog(scene, LogOptions(log_path, force=True)) if log_path else None
+    components = [_Timed(c) for c in assemble(scene, observers=[log] if log else [])]
+    timing: dict[str, float] = {}
+    summary = run_loop(scene, scene.make_data(), components, s.duration, timing=timing)
+    if log is not None:
+        log.close()
+    us = 1e6 / timing["periods"]
+    out: dict[str, float] = {}
+    for c in components:
+        out[c.name] = out.get(c.name, 0.0) + c.seconds * us
+    out["divergence check"] = timing["check_s"] * us
+    engine = (timing["forward_s"] + timing["step_s"]) * us
+    out["the loop itself"] = summary.wall_time_s * us - engine - sum(out.values())
+    out["Python in all (the above)"] = sum(out.values())
+    out["engine: mj_forward"] = timing["forward_s"] * us
+    out["engine: mj_step"] = timing["step_s"] * us
+    out["control period in all"] = summary.wall_time_s * us
+    return out
 
 
 def sweep_throughput(scenario: str, runs: int, workers: int, duration: float) -> float:
@@ -119,6 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep-runs", type=int, default=0, metavar="N", help="also time a sweep of N runs")
     parser.add_argument("--long", type=float, default=0.0, metavar="S", help="also compare peak memory: S s vs 20 s")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="also time each run component per control period (logged, best of --repeats)")  # fmt: skip
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     parser.add_argument("--force", action="store_true", help="replace an existing --json file")
     args = parser.parse_args(argv)
@@ -175,6 +235,14 @@ def main(argv: list[str] | None = None) -> int:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     figures["peak_memory_mb"] = peak
     print(f"peak memory of this process: {peak:.0f} MB")
+    if args.breakdown:
+        with tempfile.TemporaryDirectory() as tmp:
+            runs = [breakdown(s, Path(tmp) / "breakdown.mcap") for _ in range(args.repeats)]
+        best = min(runs, key=lambda r: r["control period in all"])
+        figures["breakdown_us_per_control_period"] = best
+        print(f"where a control period goes (logged, best of {args.repeats}), us per period:")
+        for name, value in best.items():
+            print(f"  {name:<40} {value:8.1f}")
     if args.sweep_runs:
         one = sweep_throughput(args.scenario, args.sweep_runs, 1, args.duration)
         two = sweep_throughput(args.scenario, args.sweep_runs, 2, args.duration)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 from pathlib import Path
 
 import pytest
@@ -101,3 +102,23 @@ def test_export_mjcf_writes_a_file_mujoco_loads_as_the_same_model(name, tmp_path
     assert compared > 100  # every numeric field of MjModel, not a few
     assert (loaded.opt.timestep, loaded.opt.integrator) == (built.opt.timestep, built.opt.integrator)
     assert loaded.nkey == 1 and loaded.key(0).name == "operating_point"
+
+
+def test_bench_breakdown_accounts_for_every_component_and_the_engine(tmp_path):
+    # Where a control period goes: each component of the run by name, the engine, the divergence check;
+    # no time is counted twice (the loop's own share, the remainder of the measured wall time, is not
+    # negative) and the engine's steps are the largest single part of a period (RK4 at 1e-4 s, ten steps
+    # per period, about five times the controller)
+    out = tmp_path / "bench.json"
+    status, printed, err = call(
+        ["bench", "bump", "--duration", "0.2", "--repeats", "1", "--breakdown", "--json", str(out)]
+    )
+    assert status == 0, err
+    parts = json.loads(out.read_text())["breakdown_us_per_control_period"]
+    for name in ("RoadDriver", "PlatformController", "Stabilisation", "McapLog", "Peaks", "divergence check"):
+        assert parts[name] > 0, name
+        assert name in printed
+    assert parts["the loop itself"] >= 0
+    assert parts["engine: mj_step"] == max(
+        v for k, v in parts.items() if k not in ("Python in all (the above)", "control period in all")
+    )
