@@ -73,6 +73,8 @@ def _check_port(port: int, busy: bool) -> None:
     if not busy:
         return
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        # as a server binds: a port a closed connection left in TIME_WAIT is free to serve on again
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             probe.bind(("127.0.0.1", port))
         except OSError as exc:
@@ -88,7 +90,11 @@ def _every(rate_hz: float | None, ctrl_dt: float, flag: str, default: int | None
         raise ValueError(f"{flag} must be > 0 and at most the control rate {ctrl_hz:g} Hz, got {rate_hz:g}")
     n = ctrl_hz / rate_hz
     if abs(n - round(n)) > 1e-6 * n:
-        raise ValueError(f"{flag} must divide the control rate {ctrl_hz:g} Hz a whole number of times, got {rate_hz:g}")
+        whole = [f"{ctrl_hz / k:g}" for k in range(1, int(ctrl_hz) + 1) if abs(ctrl_hz / k - round(ctrl_hz / k)) < 1e-9]
+        raise ValueError(
+            f"{flag} must be the control rate {ctrl_hz:g} Hz divided by a whole number "
+            f"({', '.join(whole[:12])} ... Hz), got {rate_hz:g}"
+        )
     return round(n)
 
 

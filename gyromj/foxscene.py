@@ -13,9 +13,9 @@ out, while their tilt follows the bodies.
 The magnified twin: the platform's attitude is held within a milliradian, which no view shows at true
 scale. A second tree (frames ``magnified_*``, geometry on ``/scene/magnified``) draws the platform, its
 payload and the gyroscopes with every deviation scaled by a magnification (``DEFAULT_MAGNIFICATION``,
-or the log's ``--magnify``; a label in the twin says which): the platform's inertial
-deviation from its reference attitude (the twin's root, ``magnified``, holds the reference attitude at
-the platform's position), and each gyro gimbal's angle from its null.
+or the log's ``--magnify``; a label in the twin says which), each turn capped at ``MAGNIFIED_CAP_RAD``:
+the platform's inertial deviation from its reference attitude (the twin's root, ``magnified``, holds the
+reference attitude at the platform's position), and each gyro gimbal's angle from its null.
 """
 
 from __future__ import annotations
@@ -34,6 +34,10 @@ from gyromj.rotations import quat_mul
 
 INDICATOR_RATIO = 200
 DEFAULT_MAGNIFICATION = 100.0  # 1 mrad shows as 0.1 rad
+# A magnified turn is capped here: beyond it the twin would pass half a turn and wrap round (at x100, any
+# error above 31 mrad), showing a large error as a small one the wrong way. A capped deviation keeps its
+# direction and is labelled as capped; below the cap the view is proportional.
+MAGNIFIED_CAP_RAD = 0.5
 MAGNIFIED = "magnified"  # the twin's root frame; its frames are MAGNIFIED + "_" + body
 # The bodies of the twin below the platform, each with its parent's pose and its gimbal joint (if any)
 TWIN_BODIES = (
@@ -187,7 +191,9 @@ class TransformTree:
         deviation = np.zeros(3)  # q_reference * quat(deviation) = q_platform
         mujoco.mju_subQuat(deviation, snap.platform_quat, reference)
         magnified = np.array([1.0, 0.0, 0.0, 0.0])
-        mujoco.mju_quatIntegrate(magnified, deviation, self.magnification)
+        angle = float(np.linalg.norm(deviation))
+        scale = min(self.magnification, MAGNIFIED_CAP_RAD / angle) if angle > 0 else self.magnification
+        mujoco.mju_quatIntegrate(magnified, deviation, scale)
         out = [
             ("world", MAGNIFIED, snap.xpos[self.platform].tolist(), reference.tolist()),
             (MAGNIFIED, twin_name("platform"), [0.0, 0.0, 0.0], magnified.tolist()),
@@ -196,7 +202,8 @@ class TransformTree:
             if gimbal is None:
                 out.append((parent, child, pos, rest.tolist()))
             else:
-                turn = np.array(_about(axis, self.magnification * snap.gimbals[gimbal]))
+                angle = float(np.clip(self.magnification * snap.gimbals[gimbal], -MAGNIFIED_CAP_RAD, MAGNIFIED_CAP_RAD))
+                turn = np.array(_about(axis, angle))
                 out.append((parent, child, pos, quat_mul(rest[None], turn[None])[0].tolist()))
         for (name, parent, _, axis), angle in zip(self.rotors, snap.spin):
             out.append((twin_name(parent), twin_name(name), [0.0, 0.0, 0.0], _about(axis, angle / INDICATOR_RATIO)))
@@ -322,7 +329,7 @@ def magnified_scene_update(scene: Scene, t_ns: int, magnification: float = DEFAU
         font_size=13.0,
         scale_invariant=True,
         color=fm.Color(r=0.1, g=0.2, b=0.45, a=1.0),
-        text=f"deviations x{magnification:g}",
+        text=f"deviations x{magnification:g} (capped at {MAGNIFIED_CAP_RAD:g} rad)",
     )
     entities.append(
         fm.SceneEntity(

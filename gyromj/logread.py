@@ -116,6 +116,11 @@ def describe(info: LogInfo) -> str:
         f"versions   gyromj {run.get('gyromj_version', '?')}, MuJoCo {run.get('mujoco_version', '?')}, "
         f"commit {run.get('git_commit', '?')}"
     )
+    if "signal_rate_hz" in run:
+        rates = f"signals {float(run['signal_rate_hz']):g} Hz, transforms {float(run.get('tf_rate_hz', 'nan')):g} Hz"
+        if "magnification" in run:
+            rates += f", magnified twin x{float(run['magnification']):g}"
+        lines.append(f"rates      {rates} (control {1 / float(run['ctrl_dt_s']):g} Hz)")
     lines.append(f"messages   {sum(info.message_counts.values())}")
     for topic in sorted(info.message_counts):
         lines.append(f"  {topic:<20} {info.message_counts[topic]:>9}  {info.schemas.get(topic, '')}")
@@ -124,7 +129,9 @@ def describe(info: LogInfo) -> str:
     summary = info.metadata.get(METADATA_SUMMARY)
     if summary:
         shown = {k: json.loads(v) for k, v in summary.items() if k in ("sim_time_s", "wall_time_s", "interrupted")}
-        lines.append("summary    " + ", ".join(f"{k} {v}" for k, v in shown.items()))
+        lines.append(
+            "summary    " + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items())
+        )
     return "\n".join(lines)
 
 

@@ -35,6 +35,7 @@ MRAD = 1e3
 # Beyond this many samples a trace is drawn as its envelope (min and max per column of the figure): a
 # 60 s run at 1 kHz otherwise paints a solid band.
 ENVELOPE_ABOVE = 4000
+ZOOM_ABOVE_S = 10.0  # a longer run's correction moments get a zoomed window beside the whole
 
 
 def _trace(ax, t: np.ndarray, y: np.ndarray, style: str = "-", label: str | None = None, **kw) -> None:
@@ -105,7 +106,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     written.append(_save(fig, out_dir / "gyros.png"))
 
     m = series["/motors/torque"]
-    long_run = len(m["t"]) > ENVELOPE_ABOVE
+    long_run = m["t"][-1] - m["t"][0] > ZOOM_ABOVE_S  # by its length, whatever its sampling rate
     rows = 4 if long_run else 2
     fig, ax = plt.subplots(rows, 1, figsize=(8, 3 * rows), sharex=not long_run)
     window = _zoom_window(m["t"], m["platform_yaw.applied"]) if long_run else None

@@ -306,7 +306,7 @@ def test_output_paths_are_checked_and_logs_never_half_overwritten(tmp_path, caps
     assert scan(existing).closed
     assert not (tmp_path / "old.mcap.partial").exists()
     assert main([*args, "--tf-rate", "30"]) == EXIT_BAD_INPUT
-    assert "--tf-rate must divide" in capsys.readouterr().err
+    assert "--tf-rate must be the control rate 1000 Hz divided by a whole number" in capsys.readouterr().err
     for bad in ("0", "nan", "1e5"):
         assert main([*args, "--magnify", bad, "--out", str(tmp_path / "m.mcap")]) == EXIT_BAD_INPUT
         assert "--magnify must be a number from 1 to 10000" in capsys.readouterr().err
@@ -430,6 +430,28 @@ def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
     outer = Rotation.from_quat(frames["magnified_gyro1_outer_frame"][2], scalar_first=True).as_rotvec()
     axis = scene.model.joint("gyro1_outer").axis
     np.testing.assert_allclose(outer, MAGNIFICATION * 2e-3 * axis, atol=1e-12)  # round-off
+
+
+def test_a_large_deviation_is_capped_in_the_twin_not_wrapped():
+    # release starts 35 mrad off on each axis (61 mrad in all): x100 is 6.1 rad, past half a turn, which
+    # would show as a small turn the other way; capped, the twin turns by MAGNIFIED_CAP_RAD the same way
+    from gyromj.foxscene import MAGNIFIED_CAP_RAD, TransformTree
+    from gyromj.model import set_platform_attitude
+
+    scene = build(scenario(name="bump"))
+    d = scene.make_data()
+    angles = (0.035, 0.035, 0.035)  # yaw, pitch, roll
+    set_platform_attitude(scene.model, d, angles)
+    d.qpos[scene.model.joint("gyro2_inner").qposadr[0]] = -0.01  # x100: -1 rad, capped
+    mujoco.mj_kinematics(scene.model, d)
+    mujoco.mj_sensorPos(scene.model, d)
+    tree = TransformTree(scene)
+    frames = {child: q for _, child, _, q in tree.frames(tree.snapshot(d))}
+    twin = Rotation.from_quat(frames["magnified_platform"], scalar_first=True).as_rotvec()
+    true = Rotation.from_euler("ZYX", angles).as_rotvec()  # the reference is zero here
+    np.testing.assert_allclose(twin, MAGNIFIED_CAP_RAD * true / np.linalg.norm(true), atol=1e-9)  # set-up
+    inner = Rotation.from_quat(frames["magnified_gyro2_inner_frame"], scalar_first=True).as_rotvec()
+    np.testing.assert_allclose(inner, -MAGNIFIED_CAP_RAD * scene.model.joint("gyro2_inner").axis, atol=1e-12)
 
 
 def test_the_mount_frames_point_along_their_elements():
