@@ -55,6 +55,8 @@ class RoadDriver:
         self.speed = s.vehicle.speed
         self.profile = RoadProfile.of(s)
         self.flat = s.road.profile == "flat"
+        self.pairs = list(zip(self.mocap.tolist(), self.wheels.tolist()))
+        self.sides = self.side.tolist()
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
         """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
@@ -62,11 +64,19 @@ class RoadDriver:
         return self.profile.height(self.speed * data.time + x, self.side)
 
     def before_step(self, data: mujoco.MjData) -> None:
-        pos = data.xpos[self.wheels]  # keep each tyre spring vertical under its wheel
+        xpos, travelled = data.xpos, self.speed * data.time
+        if not self.flat:  # the random road past its fade-in, in plain floats (RoadProfile.heights_past_fade)
+            heights = self.profile.heights_past_fade([travelled + xpos[w, 0] for _, w in self.pairs], self.sides)
+            if heights is not None:
+                mocap = data.mocap_pos
+                for (k, w), z in zip(self.pairs, heights):
+                    mocap[k, 0], mocap[k, 1], mocap[k, 2] = xpos[w, 0], xpos[w, 1], z
+                return
+        pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
         if self.flat:
             pos[:, 2] = 0.0
         else:
-            pos[:, 2] = self.profile.height(self.speed * data.time + pos[:, 0], self.side)
+            pos[:, 2] = self.profile.height(travelled + pos[:, 0], self.side)
         data.mocap_pos[self.mocap] = pos
 
 

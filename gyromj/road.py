@@ -22,6 +22,8 @@ coefficient at wavenumber n is c(n): equal at long waves, independent at short o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from gyromj.parameters import Road, iso8608_gd0
@@ -97,6 +99,29 @@ class RoadProfile:
         elif road.fade_in == 0:
             z = np.where(s >= self.front_axle_x, z, 0.0)
         return z
+
+    def heights_past_fade(self, s: list[float], side: list[float]) -> list[float] | None:
+        """``height(s, side)`` for a few points in plain floats, bit for bit (the same operations in the
+        same order as :meth:`sample`), where it is only the ISO profile's interpolation: an ``iso8608``
+        road past its fade-in. None elsewhere (use :meth:`height`). For the run loop: the road driver's
+        period costs 29 us this way against 66 us through numpy (timeit, one process, 2026-12-17)."""
+        road = self.road
+        if road.profile != "iso8608" or not road.fade_in > 0:
+            return None
+        u = [x - self.front_axle_x for x in s]
+        if min(u) < road.fade_in:
+            return None
+        grid, count, spacing = self.grid, self.grid.shape[1], self.spacing
+        out = []
+        for distance, which in zip(u, side):
+            position = distance / spacing
+            i0 = math.floor(position)
+            frac = position - i0
+            row = 0 if which > 0 else 1
+            z0 = float(grid[row, i0 % count])
+            z1 = float(grid[row, (i0 + 1) % count])
+            out.append(z0 + frac * (z1 - z0))
+        return out
 
     def sample(self, distance: np.ndarray, side: np.ndarray) -> np.ndarray:
         """The ISO profile at ``distance`` [m] from its origin (periodic), linear between grid points."""

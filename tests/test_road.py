@@ -141,3 +141,16 @@ def test_bad_road_settings_name_the_field():
         scenario("road.band=[2.0, 1.0]")
     with pytest.raises(ConfigError, match="road.profile"):
         scenario("road.profile='cobbles'")
+
+
+def test_the_run_loops_plain_float_heights_equal_the_vectorised_ones_bit_for_bit():
+    # RoadDriver reads the random road past its fade-in in plain floats (half the cost at four
+    # wheels); the same operations in the same order give the same doubles, not merely close ones
+    profile = RoadProfile.of(scenario(name="battlefield"))
+    rng = np.random.default_rng(3)
+    start = profile.front_axle_x + profile.road.fade_in
+    for _ in range(200):
+        s = (start + rng.uniform(0.0, 3 * profile.road.length, 4)).tolist()  # past the period too
+        side = [1.0, -1.0, 1.0, -1.0]
+        assert profile.heights_past_fade(s, side) == profile.height(np.array(s), np.array(side)).tolist()
+    assert profile.heights_past_fade([start - 1e-3, start, start, start], side) is None  # inside the fade
