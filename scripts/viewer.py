@@ -252,11 +252,14 @@ def open_log(
 
             def plot_state() -> dict[str, tuple[float, float]]:
                 """Each plot's coloured fractions, from one screenshot of the page cropped to its canvas."""
-                boxes = {}
+                boxes = {}  # every plot, None while its canvas is not (or no longer) in the page
                 for key, window in windows().items():
-                    canvas = window.locator("canvas").first
-                    if key.startswith("Plot!") and canvas.count():
-                        boxes[key] = canvas.bounding_box()
+                    if key.startswith("Plot!"):
+                        canvas = window.locator("canvas").first
+                        try:
+                            boxes[key] = canvas.bounding_box(timeout=5_000) if canvas.count() else None
+                        except PlaywrightError:  # re-drawn (detached) between the two calls
+                            boxes[key] = None
                 try:
                     png = page.screenshot(timeout=20_000)
                 except PlaywrightError:  # the page too busy to answer
