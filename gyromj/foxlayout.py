@@ -3,7 +3,7 @@
 Two 3D panels (the mechanism whole, and the platform close-up on the magnified twin of
 gyromj.foxscene) and seven plots. Each panel's title is written under the keys the viewers read
 (``foxglovePanelTitle``, ``lichtblickPanelTitle``; a plain ``title`` is ignored), each plot's axes carry
-their quantity and unit, legends sit above the plots rather than over the curves, and the 3D panels
+their quantity and unit, legends sit beside the plots rather than over the curves, and the 3D panels
 preload the transforms (so that a seek finds every frame at once).
 
 ``python scripts/make_layout.py`` writes the file; a test checks that the committed file is this one.
