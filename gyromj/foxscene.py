@@ -324,9 +324,9 @@ def magnified_scene_update(scene: Scene, t_ns: int, magnification: float = DEFAU
         color=fm.Color(r=0.3, g=0.55, b=0.9, a=0.25),
     )
     label = fm.TextPrimitive(
-        pose=_pose([0.0, -radius, 0.0], [1.0, 0.0, 0.0, 0.0]),
+        pose=_pose([0.0, 0.0, -0.25], [1.0, 0.0, 0.0, 0.0]),  # below the disc, clear of the gyroscopes
         billboard=True,
-        font_size=13.0,
+        font_size=15.0,
         scale_invariant=True,
         color=fm.Color(r=0.1, g=0.2, b=0.45, a=1.0),
         text=f"deviations x{magnification:g} (capped at {MAGNIFIED_CAP_RAD:g} rad)",
