@@ -13,7 +13,7 @@ runs on 1 and on 2 local workers, beside the machine's own ceiling: the bare eng
 processes over 1. ``--long S`` compares the peak memory of a logged run of S simulated
 seconds with one of 20 s (each in its own process). ``--breakdown`` adds where a logged control period's
 time goes: each run component (controller, road, salvo, statistics, peaks, the log's hand-off), the
-engine, and the loop itself (the divergence check).
+divergence check, the loop itself, and the engine, in runs of its own (timed hooks), after the table.
 """
 
 from __future__ import annotations
@@ -240,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
             runs = [breakdown(s, Path(tmp) / "breakdown.mcap") for _ in range(args.repeats)]
         best = min(runs, key=lambda r: r["control period in all"])
         figures["breakdown_us_per_control_period"] = best
-        print(f"where a control period goes (logged, best of {args.repeats}), us per period:")
+        print(f"where a control period goes (logged, its own {args.repeats} run(s) with timed hooks, the best), "
+              "us per period:")  # fmt: skip
         for name, value in best.items():
             print(f"  {name:<40} {value:8.1f}")
     if args.sweep_runs:

@@ -324,7 +324,7 @@ def magnified_scene_update(scene: Scene, t_ns: int, magnification: float = DEFAU
         color=fm.Color(r=0.3, g=0.55, b=0.9, a=0.25),
     )
     label = fm.TextPrimitive(
-        pose=_pose([0.0, 0.0, -0.25], [1.0, 0.0, 0.0, 0.0]),  # below the disc, clear of the gyroscopes
+        pose=_pose([0.0, 0.0, -0.31], [1.0, 0.0, 0.0, 0.0]),  # below the disc and the deck, where they hide none of it
         billboard=True,
         font_size=15.0,
         scale_invariant=True,
