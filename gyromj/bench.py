@@ -65,24 +65,34 @@ class _Timed:
 
     def __init__(self, component: object):
         self.name = type(component).__name__
-        self.seconds = 0.0
+        self.seconds, self.calls = 0.0, 0
         for hook in ("start", "summary", "end"):
             if callable(getattr(component, hook, None)):
                 setattr(self, hook, getattr(component, hook))
         for hook in ("before_step", "after_step"):
             call = getattr(component, hook, None)
             if callable(call):
-                setattr(self, hook, self._timed(call))
+                setattr(self, hook, _timed(call, self))
 
-    def _timed(self, call):
-        clock = time.perf_counter
 
-        def timed(d) -> None:
-            start = clock()
-            call(d)
-            self.seconds += clock() - start
+class _Clock:
+    """Seconds and calls of one timed function."""
 
-        return timed
+    def __init__(self, name: str = ""):
+        self.name, self.seconds, self.calls = name, 0.0, 0
+
+
+def _timed(call, clock):
+    """call, adding its time and calls to clock (perf_counter around it, about 0.2 us of its own)."""
+    now = time.perf_counter
+
+    def timed(*args, **kwargs):
+        start = now()
+        call(*args, **kwargs)
+        clock.seconds += now() - start
+        clock.calls += 1
+
+    return timed
 
 
 def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
@@ -92,25 +102,34 @@ def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
     from gyromj.assembly import assemble
     from gyromj.mcaplog import LogOptions, McapLog
     from gyromj.model import build
+    from gyromj.simulate import check_physics
     from gyromj.simulate import loop as run_loop
 
     scene = build(s)
     log = McapLog(scene, LogOptions(log_path, force=True)) if log_path else None
     components = [_Timed(c) for c in assemble(scene, observers=[log] if log else [])]
-    timing: dict[str, float] = {}
-    summary = run_loop(scene, scene.make_data(), components, s.duration, timing=timing)
+    forward, step, check = _Clock(), _Clock(), _Clock()
+    summary = run_loop(
+        scene,
+        scene.make_data(),
+        components,
+        s.duration,
+        forward=_timed(mujoco.mj_forward, forward),
+        step=_timed(mujoco.mj_step, step),
+        check=_timed(check_physics, check),
+    )
     if log is not None:
         log.close()
-    us = 1e6 / timing["periods"]
+    us = 1e6 / forward.calls  # one forward pass a control period
     out: dict[str, float] = {}
     for c in components:
         out[c.name] = out.get(c.name, 0.0) + c.seconds * us
-    out["divergence check"] = timing["check_s"] * us
-    engine = (timing["forward_s"] + timing["step_s"]) * us
+    out["divergence check"] = check.seconds * us
+    engine = (forward.seconds + step.seconds) * us
     out["the loop itself"] = summary.wall_time_s * us - engine - sum(out.values())
     out["Python in all (the above)"] = sum(out.values())
-    out["engine: mj_forward"] = timing["forward_s"] * us
-    out["engine: mj_step"] = timing["step_s"] * us
+    out["engine: mj_forward"] = forward.seconds * us
+    out["engine: mj_step"] = step.seconds * us
     out["control period in all"] = summary.wall_time_s * us
     return out
 

@@ -9,6 +9,7 @@ SIGINT / SIGTERM (every log closed). The module imports nothing heavy until a su
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -139,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.record_pedestal is not None:
         record_path = _check_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
     _check_port(args.live_port, busy=args.live)
-    if not (math.isfinite(args.magnify) and 1.0 <= args.magnify <= 1e4):
+    if args.magnify is not None and not (math.isfinite(args.magnify) and 1.0 <= args.magnify <= 1e4):
         raise ValueError(f"--magnify must be a number from 1 to 10000, got {args.magnify:g}")
     log = None
     if not args.no_log:
@@ -147,7 +148,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.set or args.duration is not None or args.seed is not None:
             source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
         out = _check_file(args.out, "--out", args, (".mcap",)) if args.out is not None else default_log_path(s.name)
-        log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port, args.magnify)
+        log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
+        if args.magnify is not None:  # else LogOptions' default, gyromj.foxscene.DEFAULT_MAGNIFICATION
+            log = dataclasses.replace(log, magnification=args.magnify)
     from gyromj.study import companion_logs
 
     outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
@@ -523,7 +526,7 @@ def make_parser() -> argparse.ArgumentParser:
         help="signal logging rate (default 50 Hz, which viewers plot smoothly; 1000, the control rate, for analysis)",
     )
     p.add_argument("--tf-rate", type=float, metavar="HZ", help="transform logging rate (default: 50 Hz)")
-    p.add_argument("--magnify", type=float, default=100.0, metavar="X",
+    p.add_argument("--magnify", type=float, metavar="X",
                    help="magnification of the platform's and gimbals' deviations in the log's close-up twin "
                         "(default 100: 1 mrad shows as 0.1 rad)")  # fmt: skip
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")

@@ -69,13 +69,16 @@ def loop(
     components: Sequence[object],
     duration: float,
     stop: Callable[[], bool] | None = None,
-    timing: dict[str, float] | None = None,
+    *,
+    forward: Callable = mujoco.mj_forward,
+    step: Callable = mujoco.mj_step,
+    check: Callable = check_physics,
 ) -> RunSummary:
     """Run ``duration`` seconds of simulated time from ``data`` and return the summary of the components'
     parts. stop(): polled once per control period; a True ends the run early (marked ``interrupted``).
     Raises PhysicsError if the physics diverges; every component's ``end()`` is called in any case.
-    timing: filled with the seconds spent in mj_forward, mj_step and the divergence check, and the
-    number of control periods (for gyromj bench; four clock reads a period, about 0.3 us)."""
+    forward, step, check: the engine's forward pass and steps and the divergence check (gyromj bench
+    passes timed ones; the loop itself reads no clock per period)."""
     m = scene.model
     s = scene.scenario
     steps = s.steps_per_control
@@ -87,37 +90,24 @@ def loop(
     before, after = hooks("before_step"), hooks("after_step")
     seen = data.warning.number.copy()
     interrupted = False
-    clock = time.perf_counter
-    forward = stepping = checking = 0.0
-    periods = 0
     try:
         for start in hooks("start"):
             start(scene, data)
-        wall_start = clock()
-        for periods in range(1, n_control + 1):
+        wall_start = time.perf_counter()
+        for _ in range(n_control):
             if stop is not None and stop():
                 interrupted = True
-                periods -= 1
                 break
-            t0 = clock()
-            mujoco.mj_forward(m, data)
-            t1 = clock()
+            forward(m, data)
             for call in before:
                 call(data)
             t_before = data.time
-            t2 = clock()
-            mujoco.mj_step(m, data, nstep=steps)
-            t3 = clock()
-            check_physics(m, data, seen, t_before)
-            checking += clock() - t3
-            forward += t1 - t0
-            stepping += t3 - t2
+            step(m, data, nstep=steps)
+            check(m, data, seen, t_before)
             for call in after:
                 call(data)
-        wall = clock() - wall_start
+        wall = time.perf_counter() - wall_start
     finally:
-        if timing is not None:
-            timing.update(forward_s=forward, step_s=stepping, check_s=checking, periods=periods)
         for end in hooks("end"):
             end()
     parts = tuple(p for p in (summary() for summary in hooks("summary")) if p is not None)

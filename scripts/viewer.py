@@ -200,18 +200,6 @@ def _coloured_fraction(png: bytes, box: dict) -> tuple[float, float]:
     return float(columns.mean()), float(tail.mean()) if len(tail) else 0.0
 
 
-def _rss_mb(pid: int) -> float | None:
-    try:
-        import psutil
-    except ImportError:
-        return None
-    try:
-        root = psutil.Process(pid)
-        return sum(p.memory_info().rss for p in [root, *root.children(recursive=True)]) / 2**20
-    except psutil.Error:
-        return None
-
-
 def open_log(
     mcap: Path,
     layout: Path,
@@ -269,26 +257,27 @@ def open_log(
             plots_drawn_s, state = None, {}
             while time.monotonic() - t0 < timeout_s:
                 state = plot_state()
-                if os.environ.get("GYROMJ_VIEWER_TRACE"):
-                    done = sum(tail > 0 for _, tail in state.values())
-                    print(f"{time.monotonic() - t0:6.1f} s: {done}/{len(state)} plots drawn to the end", flush=True)
                 if state and all(tail > 0 for _, tail in state.values()):
                     plots_drawn_s = time.monotonic() - t0
                     break
                 page.wait_for_timeout(1000)
             page.wait_for_timeout(2000)  # the 3D panels draw a frame or two more
             heap = page.evaluate("() => performance.memory ? performance.memory.usedJSHeapSize : null")
-            rss = _rss_mb(browser.process.pid) if hasattr(browser, "process") else None
-            if rss is None:
-                rss = _browser_rss_mb()
-            if out is not None:
+            rss = _browser_rss_mb()
+
+            def screenshots(name: str, panel_prefix: str) -> None:
+                """The page as name.png, and each 3D panel as panel_prefix-3D-KEY.png."""
+                if out is None:
+                    return
                 out.mkdir(parents=True, exist_ok=True)
-                shots.append(str(out / "1-loaded.png"))
+                shots.append(str(out / f"{name}.png"))
                 page.screenshot(path=shots[-1])
                 for key, window in windows().items():
                     if key.startswith("3D!"):
-                        shots.append(str(out / f"2-{key.replace('!', '-')}.png"))
+                        shots.append(str(out / f"{panel_prefix}-{key.replace('!', '-')}.png"))
                         window.screenshot(path=shots[-1])
+
+            screenshots("1-loaded", "2")
             logs_at_load = {key: _panel_logs(page, w) for key, w in windows().items() if key.startswith("3D!")}
             logs_after = {}
             if seek is not None:
@@ -296,13 +285,7 @@ def open_log(
                 box = slider.bounding_box()
                 slider.click(position={"x": box["width"] * seek, "y": box["height"] / 2}, force=True)
                 page.wait_for_timeout(4000)
-                if out is not None:
-                    shots.append(str(out / f"3-seek-{seek:g}.png"))
-                    page.screenshot(path=shots[-1])
-                    for key, window in windows().items():
-                        if key.startswith("3D!"):
-                            shots.append(str(out / f"3-seek-{seek:g}-{key.replace('!', '-')}.png"))
-                            window.screenshot(path=shots[-1])
+                screenshots(f"3-seek-{seek:g}", f"3-seek-{seek:g}")
                 logs_after = {key: _panel_logs(page, w) for key, w in windows().items() if key.startswith("3D!")}
             frames = {key: _frame_count(page, w) for key, w in windows().items() if key.startswith("3D!")}
             panels = []
