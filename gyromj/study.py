@@ -28,7 +28,9 @@ from gyromj.summary import LogRecord, Part, RunSummary
 
 CONTROL_OFF = "control-off"
 # How long a companion may take to close its log once asked to stop, before it is ended [s].
-STOP_GRACE_S = 1.0
+# 5 s: a companion still building its scene (over 1 s on a slow day of this VM) missed a 1 s grace and
+# left its .partial behind (test_sigint_at_start_up, in a clean clone's CI run)
+STOP_GRACE_S = 5.0
 
 
 @dataclass(frozen=True)
