@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -118,6 +119,8 @@ class PlatformController:
         # Feedforward model: the controller's belief, Coulomb friction off.
         self.ff_model = copy.deepcopy(believed.model)
         self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+        # Nor its sensors: mj_inverse would compute them for nothing (qfrc_inverse is bit for bit the same).
+        self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
         self.ff_data = mujoco.MjData(self.ff_model)
         # Programmed control of the friction: the model's friction loss on each motor's joint.
         motor_dofs = np.array([m.joint(j).dofadr[0] for j in CORRECTION_MOTORS])
@@ -158,6 +161,30 @@ class PlatformController:
         self.excess = 0.0  # integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s
         self.initial_error: float | None = None
         self.last_unsettled = 0.0
+        # The per-period path, resolved once: index arrays fused, views of the arrays kept (a property
+        # read of MjData makes a new numpy view each time), constants made once.
+        self.direct_x = np.concatenate([self.gyro_pos, 7 + self.gyro_pos, 7 + self.platform_pos])
+        self.direct_sensor = np.concatenate(
+            [self.gyro_angle, self.gyro_rate, self.platform_gyro.start + self.platform_axis]
+        )
+        self.motor_dofs = self.s_dofs[self.motor_joint]
+        self.axis_order = tuple(self.platform_axis.tolist())
+        self.at_rest = np.zeros(3)  # the fixed reference's angle, rate and acceleration, never written
+        self.x_p_at_rest = np.zeros(14)
+        self.feedforward_on = self.mode in ("feedforward", "both")
+        self.correction_on = self.mode in ("correction", "both")
+        dd = self.ff_data
+        # the state mj_inverse reads (not ctrl: the inverse gives the whole generalised force, actuation and all)
+        self.ff_arrays = (dd.qpos, dd.qvel, dd.qacc, dd.mocap_pos, dd.mocap_quat)
+        self.ff_qfrc = dd.qfrc_inverse
+        self.bound: mujoco.MjData | None = None  # the run's data whose views are kept (see _bind)
+
+    def _bind(self, d: mujoco.MjData) -> None:
+        """Keep views of d's arrays for the per-period path (again whenever another MjData is given)."""
+        self.bound = d
+        self.sd = d.sensordata
+        self.d_arrays = (d.qpos, d.qvel, d.qacc, d.mocap_pos, d.mocap_quat)
+        self.d_ctrl = d.ctrl
 
     # ---------------------------------------------------------------------------------------------
 
@@ -174,12 +201,13 @@ class PlatformController:
 
     def measured_state(self, d: mujoco.MjData) -> np.ndarray:
         """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors."""
-        sd = d.sensordata
+        if d is not self.bound:
+            self._bind(d)
+        sd = self.sd
         x = np.empty(14)
-        x[self.gyro_pos] = sd[self.gyro_angle]
-        x[7 + self.gyro_pos] = sd[self.gyro_rate]
-        x[self.platform_pos] = np.array(euler(*sd[self.platform_quat].tolist()))[self.platform_axis]
-        x[7 + self.platform_pos] = sd[self.platform_gyro][self.platform_axis]
+        x[self.direct_x] = sd[self.direct_sensor]  # gyro angles and rates, platform rates
+        angles = euler(*sd[self.platform_quat].tolist())
+        x[self.platform_pos] = [angles[a] for a in self.axis_order]
         angle_noise, rate_noise = self.noise
         angle_bias, rate_bias = self.bias
         x[:7] += angle_bias
@@ -192,26 +220,25 @@ class PlatformController:
 
     def feedforward(self, d: mujoco.MjData, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> np.ndarray:
         """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion."""
-        m, dd = self.ff_model, self.ff_data
-        sd = d.sensordata
+        if d is not self.bound:
+            self._bind(d)
+        sd = self.sd
+        for mine, theirs in zip(self.ff_arrays, self.d_arrays):
+            mine[:] = theirs
+        qpos, qvel, qacc = self.ff_arrays[:3]
         base = np.array(euler(*sd[self.base_quat].tolist()))
-        base_rate = sd[self.base_gyro]
-        base_acc = sd[self.base_angacc]
-        dd.qpos[:], dd.qvel[:], dd.qacc[:] = d.qpos, d.qvel, d.qacc
-        dd.mocap_pos[:], dd.mocap_quat[:], dd.ctrl[:] = d.mocap_pos, d.mocap_quat, d.ctrl
         a = self.platform_axis  # small angles: joint = inertial - base, about the same axis
-        dd.qpos[self.ff_platform_q] = ref[a] - base[a]
-        dd.qvel[self.ff_platform_v] = ref_rate[a] - base_rate[a]
-        dd.qacc[self.ff_platform_v] = ref_acc[a] - base_acc[a]
-        dd.qpos[self.ff_gyro_q] = 0.0  # the gyros held at their null, at rest in the platform
-        dd.qvel[self.ff_gyro_v] = 0.0
-        dd.qacc[self.ff_gyro_v] = 0.0
-        mujoco.mj_inverse(m, dd)
-        u = dd.qfrc_inverse[self.s_dofs][self.motor_joint]
+        qpos[self.ff_platform_q] = ref[a] - base[a]
+        qvel[self.ff_platform_v] = ref_rate[a] - sd[self.base_gyro][a]
+        qacc[self.ff_platform_v] = ref_acc[a] - sd[self.base_angacc][a]
+        qpos[self.ff_gyro_q] = 0.0  # the gyros held at their null, at rest in the platform
+        qvel[self.ff_gyro_v] = 0.0
+        qacc[self.ff_gyro_v] = 0.0
+        mujoco.mj_inverse(self.ff_model, self.ff_data)
+        u = self.ff_qfrc[self.motor_dofs]
         if self.friction is not None:
             # the bearings' Coulomb friction along the desired relative motion, smoothed near rest
-            rel = dd.qvel[self.s_dofs][self.motor_joint]
-            u = u + self.friction * np.tanh(rel / self.friction_velocity)
+            u = u + self.friction * np.tanh(qvel[self.motor_dofs] / self.friction_velocity)
         return u
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -219,15 +246,21 @@ class PlatformController:
 
     def before_step(self, d: mujoco.MjData) -> None:
         """Set d.ctrl of the seven correction motors for this control period (a run component)."""
-        ref, ref_rate, ref_acc = self.reference(d.time)
+        if d is not self.bound:
+            self._bind(d)
+        if self.cone is None:
+            ref = ref_rate = ref_acc = self.at_rest
+            x_p = self.x_p_at_rest
+        else:
+            ref, ref_rate, ref_acc = self.reference(d.time)
+            x_p = np.zeros(14)
+            x_p[self.platform_pos] = ref[self.platform_axis]
+            x_p[7 + self.platform_pos] = ref_rate[self.platform_axis]
         x = self.measured_state(d)
-        x_p = np.zeros(14)
-        x_p[self.platform_pos] = ref[self.platform_axis]
-        x_p[7 + self.platform_pos] = ref_rate[self.platform_axis]
-        u_p = self.feedforward(d, ref, ref_rate, ref_acc) if self.mode in ("feedforward", "both") else np.zeros(7)
-        u_k = -self.gains.K @ (x - x_p) if self.mode in ("correction", "both") else np.zeros(7)
+        u_p = self.feedforward(d, ref, ref_rate, ref_acc) if self.feedforward_on else np.zeros(7)
+        u_k = -self.gains.K @ (x - x_p) if self.correction_on else np.zeros(7)
         u = u_p + u_k
-        d.ctrl[self.motor_ids] = u
+        self.d_ctrl[self.motor_ids] = u
         record = self.scene.control
         record.reference[:3], record.reference[3:] = ref, ref_rate
         record.feedforward[:] = u_p
@@ -236,17 +269,20 @@ class PlatformController:
 
     def _account(self, t: float, u: np.ndarray, x: np.ndarray, x_p: np.ndarray) -> None:
         self.periods += 1
-        np.maximum(self.peak_command, np.abs(u), out=self.peak_command)
-        self.saturated += np.abs(u) > self.limits
+        magnitude = np.abs(u)
+        np.maximum(self.peak_command, magnitude, out=self.peak_command)
+        self.saturated += magnitude > self.limits
         error = x[self.platform_pos] - x_p[self.platform_pos]
+        norm = math.sqrt(error @ error)
+        largest = float(np.abs(error).max())
         if self.initial_error is None:
-            self.initial_error = float(np.abs(error).max())
-        self.itae += t * float(np.sqrt(error @ error)) * self.ctrl_dt
-        self.excess += float(np.maximum(np.abs(u) / self.limits - 1.0, 0.0).sum()) * self.ctrl_dt
-        if self.initial_error > 0 and np.abs(error).max() > 0.02 * self.initial_error:
+            self.initial_error = largest
+        self.itae += t * norm * self.ctrl_dt
+        self.excess += float(np.maximum(magnitude / self.limits - 1.0, 0.0).sum()) * self.ctrl_dt
+        if self.initial_error > 0 and largest > 0.02 * self.initial_error:
             self.last_unsettled = t + self.ctrl_dt
         if self.cone is not None and t >= 0.5:  # after the first 0.5 s (the paper's Fig. 19 start-up)
-            self.tracking_peak = max(self.tracking_peak, float(np.sqrt(error @ error)))
+            self.tracking_peak = max(self.tracking_peak, norm)
 
     def summary(self) -> ControlFigures:
         """The control figures of the run."""
