@@ -595,6 +595,10 @@ def make_parser() -> argparse.ArgumentParser:
                        add_help=False)  # fmt: skip
     p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
 
+    p = sub.add_parser("accuracy", help="the physics timestep by a study: closed-form laws and figures per timestep",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.accuracy.main
+
     p = sub.add_parser("reproduce", help="every study of the paper and a report (report.md) against its claims",
                        add_help=False)  # fmt: skip
     p.set_defaults(func=None)  # main() hands its arguments to gyromj.reproduce.main
@@ -642,6 +646,10 @@ def main(argv: list[str] | None = None) -> int:
             from gyromj.bench import main as bench
 
             return bench(argv[1:])
+        if command == "accuracy":
+            from gyromj.accuracy import main as accuracy
+
+            return accuracy(argv[1:])
         if command == "reproduce":
             from gyromj.reproduce import main as reproduce
 
