@@ -112,50 +112,80 @@ def _trace(m, d, dof: int, seconds: float) -> tuple[np.ndarray, np.ndarray]:
     return t, x
 
 
-def gyro_laws(h: float, i: int) -> dict[str, float]:
-    """Gyro i's errors against its closed-form laws at timestep h (relative, amplitude per second)."""
-    spin_axis, inner_axis, outer_axis = {
-        1: (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0])),
-        2: (np.array([0, 1.0, 0]), np.array([1.0, 0, 0]), np.array([0, 0, 1.0])),
-    }[i]
-    joints = [f"gyro{i}_outer", f"gyro{i}_inner", f"gyro{i}_spin"]
-    out: dict[str, float] = {}
+GYRO_AXES = {
+    # gyro: (spin axis, inner gimbal axis, outer gimbal axis), in the platform frame
+    1: (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0])),
+    2: (np.array([0, 1.0, 0]), np.array([1.0, 0, 0]), np.array([0, 0, 1.0])),
+}
 
-    # precession: Coulomb friction off (it would hold the gimbal), a constant torque on the inner gimbal
+
+def precession(h: float, i: int, torque: float = 0.01) -> tuple[float, float]:
+    """Gyro i in a still platform, Coulomb friction off (it would hold the gimbal), a constant torque
+    [N m] on its inner gimbal: the outer gimbal's mean rate over 0.8 s after 0.2 s, and the closed form
+    (Omega x H = M, Omega normal to H) [rad/s]."""
     s = _scenario(h, f"gyro{i}.gimbal_friction=0")
     gyro = s.gyro1 if i == 1 else s.gyro2
-    scene = _only(s, joints)
+    scene = _only(s, [f"gyro{i}_outer", f"gyro{i}_inner", f"gyro{i}_spin"])
     m, d = scene.model, scene.make_data()  # the rotor at n_g, its spin motor commanding n_g
-    torque = 0.01  # N m, 2 % of the torquer's limit
     d.actuator(f"gyro{i}_inner").ctrl = torque
+    spin_axis, inner_axis, outer_axis = GYRO_AXES[i]
     momentum = gyro.rotor_polar_inertia * gyro.spin_rate
     expected = float(np.cross(momentum * spin_axis, torque * inner_axis) @ outer_axis) / momentum**2
     outer = int(m.joint(f"gyro{i}_outer").dofadr[0])
     _trace(m, d, outer, 0.2)  # the nutation transient rings down a little
     _, rate = _trace(m, d, outer, 0.8)
-    out["precession_rate"] = abs(rate.mean() / expected - 1.0)
+    return float(rate.mean()), expected
 
-    # free nutation: friction and axial torque off, a kick on the inner gimbal
+
+def free_nutation(h: float, i: int, seconds: float = 1.0) -> dict[str, float]:
+    """Gyro i in a still platform, friction and axial torque off, after a 0.01 rad/s kick on its inner
+    gimbal, for ``seconds``: the nutation's frequency (zero crossings) and its closed form H / sqrt(I1 I2)
+    (I1, I2 from the compiled mass matrix) [Hz]; the amplitude's change per second, from the gimbals'
+    kinetic energy (which the workless gyroscopic coupling keeps: its mean over the first and the last
+    period, free of the sampling of peaks); and the rotor's relative spin change."""
     s = _scenario(h, *FRICTIONLESS)
-    scene = _only(s, joints)
+    gyro = s.gyro1 if i == 1 else s.gyro2
+    scene = _only(s, [f"gyro{i}_outer", f"gyro{i}_inner", f"gyro{i}_spin"])
     m = scene.model
     m.opt.disableactuator = 1 << SPIN_MOTOR_GROUP
     d = scene.make_data()
-    inner, spin = int(m.joint(f"gyro{i}_inner").dofadr[0]), int(m.joint(f"gyro{i}_spin").dofadr[0])
-    spin0 = d.qvel[spin]
+    inner, outer, spin = (int(m.joint(f"gyro{i}_{j}").dofadr[0]) for j in ("inner", "outer", "spin"))
+    spin0 = float(d.qvel[spin])
     d.qvel[inner] = 0.01  # rad/s
     mujoco.mj_forward(m, d)
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
-    predicted_hz = momentum / math.sqrt(full[outer, outer] * full[inner, inner]) / (2 * math.pi)
-    t, rate = _trace(m, d, inner, 1.0)
-    out["nutation_frequency"] = abs(zero_crossing_frequency(t, rate) / predicted_hz - 1.0)
+    predicted_hz = gyro.rotor_polar_inertia * gyro.spin_rate / math.sqrt(full[outer, outer] * full[inner, inner])
+    predicted_hz /= 2 * math.pi
+    gimbals = [inner, outer]
+    block = full[np.ix_(gimbals, gimbals)]
+    n = int(round(seconds / h))
+    t, rate, energy = np.empty(n), np.empty(n), np.empty(n)
+    for k in range(n):
+        mujoco.mj_step(m, d)
+        v = d.qvel[gimbals]
+        t[k], rate[k], energy[k] = d.time, v[0], 0.5 * v @ block @ v
     period = int(round(1.0 / predicted_hz / h))
-    first, last = np.abs(rate[: 3 * period]).max(), np.abs(rate[-3 * period :]).max()
-    out["nutation_amplitude"] = abs(last / first - 1.0) / (t[-1] - t[0])  # per second
-    out["spin_drift"] = abs(d.qvel[spin] / spin0 - 1.0)
-    out["nutation_hz"] = predicted_hz
-    return out
+    first, last = math.sqrt(energy[:period].mean()), math.sqrt(energy[-period:].mean())
+    return {
+        "frequency_hz": zero_crossing_frequency(t, rate),
+        "closed_form_hz": predicted_hz,
+        "amplitude_change_per_s": (last / first - 1.0) / (t[-period // 2] - t[period // 2]),
+        "spin_change": float(d.qvel[spin]) / spin0 - 1.0,
+    }
+
+
+def gyro_laws(h: float, i: int) -> dict[str, float]:
+    """Gyro i's errors against its closed-form laws at timestep h (relative; the amplitude's per second)."""
+    rate, expected = precession(h, i)
+    nutation = free_nutation(h, i)
+    return {
+        "precession_rate": abs(rate / expected - 1.0),
+        "nutation_frequency": abs(nutation["frequency_hz"] / nutation["closed_form_hz"] - 1.0),
+        "nutation_amplitude": abs(nutation["amplitude_change_per_s"]),
+        "spin_drift": abs(nutation["spin_change"]),
+        "nutation_hz": nutation["closed_form_hz"],
+    }
 
 
 def heave_frequency(h: float) -> float:

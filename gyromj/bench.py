@@ -14,6 +14,10 @@ processes over 1. ``--long S`` compares the peak memory of a logged run of S sim
 seconds with one of 20 s (each in its own process). ``--breakdown`` adds where a logged control period's
 time goes: each run component (controller, road, salvo, statistics, peaks, the log's hand-off), the
 divergence check, the loop itself, and the engine, in runs of its own (timed hooks), after the table.
+``--user-run S`` times the run as a user starts it, ``gyromj run SCENARIO --duration S`` in a fresh process
+(its companions and log writers included), against the bare engine at the timestep of 1e-4 s (the
+default before ``gyromj accuracy`` chose one) over the same simulated time.
+The logged case reports its log's size per simulated second.
 """
 
 from __future__ import annotations
@@ -134,6 +138,20 @@ def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
     return out
 
 
+def user_run(scenario: str, duration: float, overrides: list[str], folder: Path) -> float:
+    """Wall time of ``gyromj run SCENARIO --duration D`` as a user starts it (a fresh process: imports,
+    scene, its companions and log writers, the logs written beside each other), seen from outside."""
+    import os
+
+    out = folder / "user.mcap"
+    command = [sys.executable, "-m", "gyromj", "run", scenario, "--duration", repr(duration), "--out", str(out),
+               "--force", "--set", "sim.progress=false", *[a for o in overrides for a in ("--set", o)]]  # fmt: skip
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    return time.perf_counter() - start
+
+
 def sweep_throughput(scenario: str, runs: int, workers: int, duration: float) -> float:
     """Runs per minute of a sweep of ``runs`` seeds on ``workers`` local processes (start-up included)."""
     from gyromj.executor import make_executor
@@ -198,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
     parser.add_argument("--breakdown", action="store_true",
                         help="also time each run component per control period (logged, best of --repeats)")  # fmt: skip
+    parser.add_argument("--user-run", type=float, default=0.0, metavar="S",
+                        help="also time `gyromj run SCENARIO --duration S` (companions, logs) against the bare "
+                             "engine at 1e-4 s over S")  # fmt: skip
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     parser.add_argument("--force", action="store_true", help="replace an existing --json file")
     args = parser.parse_args(argv)
@@ -206,12 +227,14 @@ def main(argv: list[str] | None = None) -> int:
     from gyromj.controllers.lqr import design
     from gyromj.model import build
     from gyromj.outputs import check_file
+    from gyromj.study import companions
 
     for flag, value, low in (("--repeats", args.repeats, 1), ("--sweep-runs", args.sweep_runs, 0)):
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
-    if not args.long >= 0 or args.long == float("inf"):
-        raise ValueError(f"--long must be a finite number of seconds >= 0, got {args.long}")
+    for flag, value in (("--long", args.long), ("--user-run", args.user_run)):
+        if not value >= 0 or value == float("inf"):
+            raise ValueError(f"{flag} must be a finite number of seconds >= 0, got {value}")
     if args.json is not None:
         check_file(args.json, "--json", args.force)
     s = load(args.scenario, [*args.set, f"duration={args.duration!r}", "sim.progress=false"])
@@ -224,6 +247,7 @@ def main(argv: list[str] | None = None) -> int:
             cases["bare engine"].append(bare(s))
             cases["closed loop, no logging"].append(loop(s, None)[0])
             cases["closed loop, logged"].append(loop(s, out)[0])
+        log_mb_per_s = out.stat().st_size / 1e6 / s.duration
     scene = build(s)
     start = time.perf_counter()
     lin = controlled_subsystem(scene)
@@ -248,8 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         print(f"{case:<26} {wall:8.3f} {steps / wall:10.0f} {s.duration / wall:12.2f} {ratio:14.3f}")
     overhead = best["closed loop, logged"] / best["closed loop, no logging"] - 1
-    figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr)
-    print(f"logging overhead (best to best): {100 * overhead:+.1f} %")
+    figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr, log_mb_per_simulated_s=log_mb_per_s)
+    print(f"logging overhead (best to best): {100 * overhead:+.1f} %; the log: {log_mb_per_s:.3f} MB per simulated s")
     print(f"linearise (controlled subsystem): {1e3 * t_lin:.1f} ms; LQR design: {1e3 * t_lqr:.1f} ms")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     figures["peak_memory_mb"] = peak
@@ -263,6 +287,31 @@ def main(argv: list[str] | None = None) -> int:
               "us per period:")  # fmt: skip
         for name, value in best.items():
             print(f"  {name:<40} {value:8.1f}")
+        engine = best["engine: mj_forward"] + best["engine: mj_step"]
+        share = engine / best["control period in all"]
+        figures["engine_share_of_control_period"] = share
+        print(f"  the engine's share of the period (on the run's own trajectory): {100 * share:.1f} %")
+    if args.user_run:
+        user_s = load(args.scenario, [*args.set, f"duration={args.user_run!r}"])
+        old_step = load(args.scenario, [*args.set, f"duration={args.user_run!r}", "sim.timestep=1e-4"])
+        times: dict[str, list[float]] = {"user": [], "bare": []}
+        with tempfile.TemporaryDirectory() as tmp:
+            for _ in range(args.repeats):  # alternating
+                times["user"].append(user_run(args.scenario, args.user_run, args.set, Path(tmp)))
+                times["bare"].append(bare(old_step))
+        user, bare_old = min(times["user"]), min(times["bare"])
+        figures["user_run"] = {
+            "simulated_s": args.user_run,
+            "timestep_s": user_s.sim.timestep,
+            "companions": list(companions(user_s)),
+            "wall_s": user,
+            "bare_engine_1e-4_wall_s": bare_old,
+            "speed_ratio": bare_old / user,
+        }
+        print(f"`gyromj run {args.scenario} --duration {args.user_run:g}` as a user starts it (h = "
+              f"{user_s.sim.timestep:.4g} s; companions: {', '.join(companions(user_s)) or 'none'}; logged): "
+              f"{user:.2f} s; the bare engine at h = 1e-4 s over the same time: {bare_old:.2f} s; "
+              f"speed ratio {bare_old / user:.2f}")  # fmt: skip
     if args.sweep_runs:
         one = sweep_throughput(args.scenario, args.sweep_runs, 1, args.duration)
         two = sweep_throughput(args.scenario, args.sweep_runs, 2, args.duration)

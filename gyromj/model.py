@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Iterable
 from contextlib import contextmanager
@@ -318,9 +319,12 @@ def quiet_empty_prefix():
 def scene_xml(scene: Scene) -> str:
     """The compiled scene as one self-contained MJCF document with its numbers and its operating point
     (keyframe): ``mujoco.MjModel.from_xml_string`` and MuJoCo's ``simulate`` load it. MuJoCo's writer
-    prints 6 significant digits, so the reloaded model equals this one to that precision."""
+    prints 6 significant digits, so the reloaded model equals this one to that precision; the timestep
+    is written in full (1/6 ms to 6 digits would make the 1 ms control period 6 steps of 1.000002 ms)."""
     with quiet_empty_prefix():
-        return scene.spec.to_xml()
+        text = scene.spec.to_xml()
+    timestep = repr(float(scene.model.opt.timestep))
+    return re.sub(r'(<option\b[^>]*?\btimestep=")[^"]*"', lambda m: f'{m.group(1)}{timestep}"', text, count=1)
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:

@@ -417,6 +417,12 @@ class Sim(Section):
         "RK4", "-", "X: Euler and implicitfast diverge on gimballed rotors (sources.md §8)"
     )
     # ge=1e-6: below it one simulated second is over a million steps (hours of wall time)
-    timestep: float = q(1.0e-4, "s", "X: h*omega_nut <= 0.2 for 200-300 Hz nutation (sources.md §8)", ge=1e-6, le=1e-2)
+    timestep: float = q(
+        1.0e-3 / 6,
+        "s",
+        "X: the largest of `gyromj accuracy`'s ladder holding every gate (sources.md §8)",
+        ge=1e-6,
+        le=1e-2,
+    )
     ctrl_dt: float = q(1.0e-3, "s", "control period, a whole multiple of the timestep (zero-order hold)", gt=0)
     progress: bool = q(True, "-", "show progress on stderr for runs longer than a few seconds of wall time")

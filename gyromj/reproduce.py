@@ -23,10 +23,11 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gyromj.parameters import Sim
 from gyromj.scenario import load
 from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
-HALVED = "sim.timestep=5e-05"
+HALVED = f"sim.timestep={Sim().timestep / 2!r}"  # the default physics timestep halved
 MOVES_FLAG = 0.02
 
 

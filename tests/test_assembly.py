@@ -26,10 +26,13 @@ WALL_CLOCK = {"wall_time_s", "realtime_factor"}
 # Keys the typed summary added (docs/summary.md): the log's state and the unmeasured figures' reasons.
 ADDED = {"unmeasured", "log_state", "state"}
 
+# At the timestep they were recorded with (1e-4 s, the default then): the run's code may change only what
+# round-off would, and these show it changed nothing at all.
+RECORDED_AT = ["--set", "sim.timestep=1e-4"]
 RUNS = {
-    "release": ["release"],
-    "conical-scan": ["conical-scan"],
-    "battlefield-5s": ["battlefield", "--duration", "5"],
+    "release": ["release", *RECORDED_AT],
+    "conical-scan": ["conical-scan", *RECORDED_AT],
+    "battlefield-5s": ["battlefield", "--duration", "5", *RECORDED_AT],
 }
 
 
@@ -89,7 +92,7 @@ def test_summaries_equal_those_before_the_redesign(command_line_summaries, name)
 
 
 def test_run_study_returns_what_the_command_line_prints(command_line_summaries):
-    summary = gyromj.run_study(gyromj.load_scenario("battlefield"), duration=5.0)
+    summary = gyromj.run_study(gyromj.load_scenario("battlefield", ["sim.timestep=1e-4"]), duration=5.0)
     library = summary.to_dict()
     cli = command_line_summaries["battlefield-5s"]
     assert set(library) == set(cli)

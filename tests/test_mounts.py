@@ -6,11 +6,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from gyromj.accuracy import zero_crossing_frequency
 from gyromj.model import build
 from gyromj.names import MISSILES
 
 from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
-from test_gyro_laws import zero_crossing_frequency
 
 G = 9.81
 
@@ -94,15 +94,16 @@ def test_pedestal_heave_free_vibration_has_the_closed_form_period():
     m.opt.gravity[:] = 0
     d = mujoco.MjData(m)
     d.joint("pedestal_z").qpos = 1e-3
-    n = 20000  # 2 s, about 7.5 periods
+    n = int(round(2.0 / m.opt.timestep))  # 2 s, about 7.5 periods
     t, z = np.empty(n), np.empty(n)
     for i in range(n):
         mujoco.mj_step(m, d)
         t[i], z[i] = d.time, d.joint("pedestal_z").qpos[0]
     carried = s.pedestal.mass + turret_mass(s) + tgp_mass(s)
     expected = np.sqrt(sum(s.pedestal.mount_stiffness) / carried) / (2 * np.pi)
-    # interpolated zero crossings of an RK4 (1e-4 s) linear oscillator: measured 1.4e-10; 1e-9 is 7x
-    assert zero_crossing_frequency(t, z) == pytest.approx(expected, rel=1e-9)
+    # interpolated zero crossings of an RK4 linear oscillator: measured 1.4e-10 at 1e-4 s, 2.2e-10 at 1/6 ms
+    # (the crossings' interpolation, not RK4's (w h)^4 / 120 = 4e-13); 2e-9 is 9x
+    assert zero_crossing_frequency(t, z) == pytest.approx(expected, rel=2e-9)
 
 
 def test_free_vibration_conserves_energy():
@@ -135,9 +136,11 @@ def test_free_vibration_conserves_energy():
     mujoco.mj_forward(m, d)
     e0 = d.energy.sum()
     energy = np.empty(200)
+    per_10ms = int(round(0.01 / m.opt.timestep))
     for i in range(200):  # 2 s
-        mujoco.mj_step(m, d, nstep=100)
+        mujoco.mj_step(m, d, nstep=per_10ms)
         energy[i] = d.energy.sum()
-    # RK4 conserves the energy of this undamped vibration to 1.6e-9 of it over 2 s (measured); 1e-8 is 6x.
+    # RK4 conserves the energy of this undamped vibration to 1.3e-8 of it over 2 s at 1/6 ms (measured; 1.6e-9
+    # at 1e-4 s, in the ratio of RK4's h^4); 1e-7 is 8x.
     # Round-off of the total (1.6e5 J) is 3e-12 of the vibration's 11.7 J: far below.
-    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-8
+    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-7
