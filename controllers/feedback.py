@@ -210,8 +210,10 @@ class PlatformController:
         x[self.platform_pos] = [angles[a] for a in self.axis_order]
         angle_noise, rate_noise = self.noise
         angle_bias, rate_bias = self.bias
-        x[:7] += angle_bias
-        x[7:] += rate_bias
+        if angle_bias:
+            x[:7] += angle_bias
+        if rate_bias:
+            x[7:] += rate_bias
         if angle_noise:
             x[:7] += self.rng.normal(0.0, angle_noise, 7)
         if rate_noise:

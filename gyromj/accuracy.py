@@ -332,9 +332,7 @@ def table(result: dict) -> str:
     head = f"{'timestep s':>11} {'steps':>5} " + " ".join(f"{m[:12]:>12}" for m in measures) + "  battlefield s/s"
     lines = [head]
     for r in result["rows"]:
-        cells = " ".join(
-            f"{r['errors'][m]:>11.2e}{'*' if m in r['failed_gates'] else ' '}" for m in measures
-        )
+        cells = " ".join(f"{r['errors'][m]:>11.2e}{'*' if m in r['failed_gates'] else ' '}" for m in measures)
         lines.append(
             f"{r['timestep_s']:>11.4e} {r['steps_per_control_period']:>5} {cells} "
             f"{r['wall_s_per_simulated_s']['battlefield']:>10.2f}"

@@ -272,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         print(f"{case:<26} {wall:8.3f} {steps / wall:10.0f} {s.duration / wall:12.2f} {ratio:14.3f}")
     overhead = best["closed loop, logged"] / best["closed loop, no logging"] - 1
-    figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr, log_mb_per_simulated_s=log_mb_per_s)
+    figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr)
+    figures["log_mb_per_simulated_s"] = log_mb_per_s
     print(f"logging overhead (best to best): {100 * overhead:+.1f} %; the log: {log_mb_per_s:.3f} MB per simulated s")
     print(f"linearise (controlled subsystem): {1e3 * t_lin:.1f} ms; LQR design: {1e3 * t_lqr:.1f} ms")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

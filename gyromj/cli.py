@@ -134,8 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary_path = _check_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
     signal_every = _every(args.signal_rate, s.sim.ctrl_dt, "--signal-rate", None)
     tf_every = _every(args.tf_rate, s.sim.ctrl_dt, "--tf-rate", None)
-    if args.no_log and (args.out or args.live):
-        raise ValueError("--no-log cannot be combined with --out or --live")
+    if args.no_log and (args.out or args.live or args.companion_logs):
+        raise ValueError("--no-log cannot be combined with --out, --live or --companion-logs")
     record_path = None
     if args.record_pedestal is not None:
         record_path = _check_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
@@ -151,10 +151,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
         if args.magnify is not None:  # else LogOptions' default, gyromj.foxscene.DEFAULT_MAGNIFICATION
             log = dataclasses.replace(log, magnification=args.magnify)
+        log = dataclasses.replace(log, companions=args.companion_logs)
     from gyromj.study import companion_logs
 
     outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
-    for label, path in companion_logs(s, log.path if log else None).items():  # beside the run's log
+    for label, path in companion_logs(s, log).items():  # beside the run's log
         outputs[f"the {label} companion's log"] = path
     check_distinct(outputs)
 
@@ -516,6 +517,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true",
                    help="replace existing outputs (log, --summary-json, --record-pedestal) once complete")  # fmt: skip
     p.add_argument("--no-log", action="store_true", help="write no MCAP log (benchmarks)")
+    p.add_argument("--companion-logs", action="store_true",
+                   help="also log each companion run (control-off, extra seeds) beside the run's log; their "
+                        "figures are in the summary without")  # fmt: skip
     p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
     p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
                    help="port of --live, on 127.0.0.1 only (1024-65535, default 8765)")  # fmt: skip

@@ -55,7 +55,6 @@ class RoadDriver:
         self.speed = s.vehicle.speed
         self.profile = RoadProfile.of(s)
         self.flat = s.road.profile == "flat"
-        self.pairs = list(zip(self.mocap.tolist(), self.wheels.tolist()))
         self.sides = self.side.tolist()
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
@@ -66,11 +65,10 @@ class RoadDriver:
     def before_step(self, data: mujoco.MjData) -> None:
         xpos, travelled = data.xpos, self.speed * data.time
         if not self.flat:  # the random road past its fade-in, in plain floats (RoadProfile.heights_past_fade)
-            heights = self.profile.heights_past_fade([travelled + xpos[w, 0] for _, w in self.pairs], self.sides)
+            wheels = xpos[self.wheels, :2].tolist()
+            heights = self.profile.heights_past_fade([travelled + x for x, _ in wheels], self.sides)
             if heights is not None:
-                mocap = data.mocap_pos
-                for (k, w), z in zip(self.pairs, heights):
-                    mocap[k, 0], mocap[k, 1], mocap[k, 2] = xpos[w, 0], xpos[w, 1], z
+                data.mocap_pos[self.mocap] = [(x, y, z) for (x, y), z in zip(wheels, heights)]
                 return
         pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
         if self.flat:

@@ -186,7 +186,8 @@ class LogOptions:
     (None: DEFAULT_SIGNAL_RATE_HZ / DEFAULT_TF_RATE_HZ, or the control rate where it is lower);
     force: replace an existing file (once the new one is complete);
     live / live_port: also serve the channels to Foxglove on ws://127.0.0.1:live_port; magnification: of
-    the deviations in the magnified twin (gyromj.foxscene)."""
+    the deviations in the magnified twin (gyromj.foxscene); companions: also log each companion run
+    beside this log (their figures reach the summary without: a log is for a person to look at)."""
 
     path: Path
     scenario_source: str = ""
@@ -196,6 +197,7 @@ class LogOptions:
     live: bool = False
     live_port: int = 8765
     magnification: float = DEFAULT_MAGNIFICATION
+    companions: bool = False
 
 
 class McapLog:

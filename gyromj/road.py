@@ -70,6 +70,8 @@ class RoadProfile:
         if road.profile == "iso8608":
             self.grid = iso8608_tracks(road, seed, track)
             self.spacing = road.length / self.grid.shape[1]
+            # each track's heights as a memoryview: indexing one gives a float without numpy's scalar
+            self.tracks = {1.0: memoryview(self.grid[0]), -1.0: memoryview(self.grid[1])}
 
     @classmethod
     def of(cls, scenario) -> RoadProfile:
@@ -108,19 +110,18 @@ class RoadProfile:
         road = self.road
         if road.profile != "iso8608" or not road.fade_in > 0:
             return None
-        u = [x - self.front_axle_x for x in s]
-        if min(u) < road.fade_in:
+        start, spacing = self.front_axle_x, self.spacing
+        if min(s) - start < road.fade_in:
             return None
-        grid, count, spacing = self.grid, self.grid.shape[1], self.spacing
+        count, tracks, floor = len(self.tracks[1.0]), self.tracks, math.floor
         out = []
-        for distance, which in zip(u, side):
-            position = distance / spacing
-            i0 = math.floor(position)
+        for x, which in zip(s, side):
+            position = (x - start) / spacing
+            i0 = floor(position)
             frac = position - i0
-            row = 0 if which > 0 else 1
-            z0 = float(grid[row, i0 % count])
-            z1 = float(grid[row, (i0 + 1) % count])
-            out.append(z0 + frac * (z1 - z0))
+            track = tracks[1.0 if which > 0 else -1.0]
+            z0 = track[i0 % count]
+            out.append(z0 + frac * (track[(i0 + 1) % count] - z0))
         return out
 
     def sample(self, distance: np.ndarray, side: np.ndarray) -> np.ndarray:

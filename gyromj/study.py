@@ -18,13 +18,16 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gyromj.outputs import check_output_path, companion_log_path
 from gyromj.scenario import Scenario, validate
 from gyromj.summary import LogRecord, Part, RunSummary
+
+if TYPE_CHECKING:
+    from gyromj.mcaplog import LogOptions
 
 CONTROL_OFF = "control-off"
 # How long a companion may take to close its log once asked to stop, before it is ended [s].
@@ -71,9 +74,12 @@ def companions(s: Scenario) -> dict[str, Scenario]:
     return out
 
 
-def companion_logs(s: Scenario, primary: Path | None) -> dict[str, Path]:
-    """Where each companion run logs, beside the primary's log (none without one)."""
-    return {label: companion_log_path(Path(primary), label) for label in companions(s)} if primary else {}
+def companion_logs(s: Scenario, log: LogOptions | None) -> dict[str, Path]:
+    """Where each companion run logs, beside the primary's log: none without one, nor unless its
+    options ask for them (``LogOptions.companions``)."""
+    if log is None or not log.companions:
+        return {}
+    return {label: companion_log_path(Path(log.path), label) for label in companions(s)}
 
 
 def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> RunSummary:
@@ -126,11 +132,13 @@ def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bo
 class Companions:
     """Starts the companion runs on supervised local worker processes and gathers their outcomes."""
 
-    def __init__(self, s: Scenario, primary_log: Path | None, source: str, force: bool = False):
+    def __init__(self, s: Scenario, primary_log: LogOptions | None):
         from gyromj.executor import LocalExecutor
 
         self.runs = companions(s)
         logs = companion_logs(s, primary_log)
+        source = primary_log.scenario_source if primary_log else ""
+        force = primary_log.force if primary_log else False
         self.paths = {label: logs.get(label) for label in self.runs}
         self.futures: dict[str, Any] = {}
         self.executor = None
@@ -234,9 +242,10 @@ def run_study(
     ``to_dict()`` is the ``--summary-json`` content).
 
     duration: overrides scenario.duration [s] (companions too); log: a gyromj.mcaplog.LogOptions for the
-    primary's log (companions log beside it), None: no logs; record_pedestal: also record the pedestal's
-    motion to this .npz file; stop(): polled once per control period, True ends every run early with its
-    log closed; announce(text): told what starts (the command line prints it).
+    primary's log (the companions log beside it if it asks, LogOptions.companions), None: no logs;
+    record_pedestal: also record the pedestal's motion to this .npz file; stop(): polled once per control
+    period, True ends every run early with its log closed; announce(text): told what starts (the command
+    line prints it).
     Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
     """
     from gyromj.assembly import assemble
@@ -246,7 +255,7 @@ def run_study(
     from gyromj.simulate import loop
 
     s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
-    companion_paths = list(companion_logs(s, log.path if log else None).values())
+    companion_paths = list(companion_logs(s, log).values())
     if log is not None:  # every output checked before any work
         check_output_path(Path(log.path), log.force)
         for path in companion_paths:
@@ -268,8 +277,7 @@ def run_study(
             if announce and log.live:
                 announce(f"serving live to Foxglove on ws://127.0.0.1:{log.live_port}")
             starting()
-        extra = Companions(s, Path(log.path) if log else None, log.scenario_source if log else "",
-                           force=log.force if log else False)  # fmt: skip
+        extra = Companions(s, log)
         if announce and extra.runs:
             announce(f"companion runs in parallel: {', '.join(extra.runs)}")
         starting()

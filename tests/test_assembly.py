@@ -189,7 +189,7 @@ def _terminal_like() -> None:
 
 def _start_battlefield(tmp_path: Path, out: Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [GYROMJ, "run", "battlefield", "--duration", "60", "--out", str(out)],
+        [GYROMJ, "run", "battlefield", "--duration", "60", "--out", str(out), "--companion-logs"],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -266,3 +266,19 @@ def test_sigint_at_start_up_exits_130_without_a_traceback(tmp_path, delay_s):
         assert not any(log.exists() for log in logs)
     for log in logs:
         assert not log.exists() or scan(log).closed, f"{log} left unclosed"
+
+
+def test_a_companion_logs_only_when_asked(tmp_path):
+    # Its figures reach the summary either way; its log is written with --companion-logs alone.
+    for asked in (False, True):
+        out = tmp_path / f"asked-{asked}.mcap"
+        args = ["run", "battlefield", "--duration", "1.5", "--out", str(out), "--summary-json", str(out) + ".json"]
+        assert main(args + (["--companion-logs"] if asked else [])) == 0
+        companion = out.with_name(f"asked-{asked}.control-off.mcap")
+        record = json.loads(Path(str(out) + ".json").read_text())["companion_runs"]["control-off"]
+        assert record["error"] is None
+        assert companion.exists() == asked
+        assert record["log"] == (str(companion) if asked else None)
+        if asked:
+            assert scan(companion).closed
+        assert scan(out).closed

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from gyromj.accuracy import GATES, free_nutation, precession
+
 from helpers import scenario
 
 GYROS = {
