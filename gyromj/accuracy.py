@@ -140,8 +140,8 @@ def precession(h: float, i: int, torque: float = 0.01) -> tuple[float, float]:
 def free_nutation(h: float, i: int, seconds: float = 1.0) -> dict[str, float]:
     """Gyro i in a still platform, friction and axial torque off, after a 0.01 rad/s kick on its inner
     gimbal, for ``seconds``: the nutation's frequency (zero crossings) and its closed form H / sqrt(I1 I2)
-    (I1, I2 from the compiled mass matrix) [Hz]; the amplitude's change per second, from the gimbals'
-    kinetic energy (which the workless gyroscopic coupling keeps: its mean over the first and the last
+    (I1, I2 from the compiled mass matrix) [Hz]; the amplitude's logarithmic change per second [1/s], from
+    the gimbals' kinetic energy (which the workless gyroscopic coupling keeps: its mean over the first and the last
     period, free of the sampling of peaks); and the rotor's relative spin change."""
     s = _scenario(h, *FRICTIONLESS)
     gyro = s.gyro1 if i == 1 else s.gyro2
@@ -170,7 +170,8 @@ def free_nutation(h: float, i: int, seconds: float = 1.0) -> dict[str, float]:
     return {
         "frequency_hz": zero_crossing_frequency(t, rate),
         "closed_form_hz": predicted_hz,
-        "amplitude_change_per_s": (last / first - 1.0) / (t[-period // 2] - t[period // 2]),
+        # logarithmic: exact for the geometric decay of a constant factor per step
+        "amplitude_change_per_s": math.log(last / first) / (t[-period // 2] - t[period // 2]),
         "spin_change": float(d.qvel[spin]) / spin0 - 1.0,
     }
 
@@ -377,19 +378,23 @@ def figure(result: dict, path: Path) -> None:
 
 
 def parse_ladder(text: str) -> tuple[float, ...]:
-    """--ladder: comma-separated timesteps in seconds, each a whole fraction of the 1 ms control period."""
+    """--ladder: comma-separated timesteps in seconds, each a whole fraction 1 ms / n of the control period
+    (given to 1e-4, as 1.66667e-4; taken as 1 ms / n exactly)."""
     try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
+        values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ValueError(f"--ladder: {text!r} is not a comma-separated list of timesteps in seconds") from None
     if not values:
         raise ValueError("--ladder: give at least one timestep")
+    ladder = []
     for h in values:
         if not (0 < h <= 1e-3 and math.isfinite(h)):
             raise ValueError(f"--ladder: {h!r} s is not a timestep between 0 and the 1 ms control period")
-        if abs(1e-3 / h - round(1e-3 / h)) > 1e-9 * (1e-3 / h):
+        n = round(1e-3 / h)
+        if abs(n * h / 1e-3 - 1.0) > 1e-4:
             raise ValueError(f"--ladder: {h!r} s does not divide the 1 ms control period into whole steps")
-    return values
+        ladder.append(1e-3 / n)
+    return tuple(ladder)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -397,18 +402,19 @@ def main(argv: list[str] | None = None) -> int:
     from gyromj.outputs import check_folder, replacing_folder
 
     parser = Parser(prog="gyromj accuracy", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--ladder", type=parse_ladder, default=LADDER, metavar="H,H,...",
+    parser.add_argument("--ladder", default=",".join(f"{h:.6g}" for h in LADDER), metavar="H,H,...",
                         help="timesteps [s], each dividing the 1 ms control period (default: %(default)s)")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     parser.add_argument("--out", metavar="DIR", help="write accuracy.json and accuracy.png to DIR (created)")
     parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
     args = parser.parse_args(argv)
+    ladder = parse_ladder(args.ladder)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.out is not None:
         check_folder(args.out, "--out", args.force)
     start = time.perf_counter()
-    result = study(args.ladder, args.workers)
+    result = study(ladder, args.workers)
     result["wall_s"] = time.perf_counter() - start
     print(table(result))
     if args.out is not None:

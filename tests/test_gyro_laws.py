@@ -39,8 +39,8 @@ def test_steady_precession_is_m_over_h(i):
 @pytest.mark.parametrize("i", [1, 2])
 def test_nutation_frequency_decay_and_spin(i):
     # Free nutation for 1 s at the default timestep (gyromj.accuracy.free_nutation, friction and axial
-    # torque off). For an oscillation of w, one RK4 step of h multiplies the amplitude by about
-    # 1 - (w h)^6 / 144 and lags its phase by (w h)^5 / 120 (the series of RK4's stability function):
+    # torque off). For an oscillation of w, one RK4 step of h multiplies the amplitude by |R(i w h)|, about
+    # 1 - (w h)^6 / 144, and lags its phase by about (w h)^5 / 120 (R, RK4's stability function):
     # the engine's error must be that law, and within the accuracy study's gates.
     h = scenario().sim.timestep
     nutation = free_nutation(h, i)
@@ -54,10 +54,13 @@ def test_nutation_frequency_decay_and_spin(i):
     assert abs(error) <= GATES["nutation_frequency"].limit
 
     # The amplitude (from the gimbals' kinetic energy, which the workless gyroscopic coupling keeps) decays
-    # at RK4's (w h)^6 / (144 h) per second: 0.29 %/s at 1/6 ms; measured within 0.7 % of it there and 0.3 %
-    # at 1e-4 s, 3 % allows the next term. Growth would be an unstable integration.
+    # by RK4's factor |R(i w h)| a step (R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24), ln|R| / h a second: 0.29 %/s
+    # at 1/6 ms. Measured within 6e-6 of it there, 1.4e-3 at 1e-4 s (where the kick's transient is more of
+    # the smaller decay); 5e-3 allows that. Growth would be an unstable integration.
+    z = 1j * w_h
+    rk4_factor = abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
     change = nutation["amplitude_change_per_s"]
-    assert -change == pytest.approx(w_h**6 / 144 / h, rel=0.03)
+    assert change == pytest.approx(np.log(rk4_factor) / h, rel=5e-3)
     assert abs(change) <= GATES["nutation_amplitude"].limit
 
     # With no axial torque the rotor's absolute spin is constant; the joint's rate is relative to the inner
