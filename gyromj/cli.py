@@ -599,6 +599,10 @@ def make_parser() -> argparse.ArgumentParser:
                        add_help=False)  # fmt: skip
     p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
 
+    p = sub.add_parser("calibrate", help="the launcher's four figures (paper Figs. 6-7) from its spectra, in a second",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.calibrate.main
+
     p = sub.add_parser("accuracy", help="the physics timestep by a study: closed-form laws and figures per timestep",
                        add_help=False)  # fmt: skip
     p.set_defaults(func=None)  # main() hands its arguments to gyromj.accuracy.main
@@ -650,6 +654,10 @@ def main(argv: list[str] | None = None) -> int:
             from gyromj.bench import main as bench
 
             return bench(argv[1:])
+        if command == "calibrate":
+            from gyromj.calibrate import main as calibrate
+
+            return calibrate(argv[1:])
         if command == "accuracy":
             from gyromj.accuracy import main as accuracy
 

@@ -36,13 +36,16 @@ class Study:
     key: str
     scenario: str
     args: list[str] = field(default_factory=list)
-    kind: str = "run"  # run, or compare
+    kind: str = "run"  # run, compare, or calibrate (the spectral model: no physics step to halve)
     halve: bool = True
 
     def command(self, out: Path, quick: bool, halved: bool) -> list[str]:
         tag = self.key + ("-halved" if halved else "")
         extra = ["--set", HALVED] if halved else []
-        if self.kind == "compare":
+        if self.kind == "calibrate":
+            figure = out / "figures" / self.key / "launcher_spectra.png"
+            base = ["calibrate", self.scenario, "--figure", str(figure), "--force"]
+        elif self.kind == "compare":
             amplitudes = "0.001,0.05" if quick else "0.001,0.01,0.05,0.1"
             base = ["compare", self.scenario, "--amplitudes", amplitudes, "--out", str(out / "compare" / tag)]
             base += ["--duration", "0.5"] if quick else []
@@ -68,6 +71,7 @@ STUDIES = [
     Study("conical-scan", "conical-scan"),
     Study("battlefield", "battlefield"),
     Study("compare", "release", kind="compare", halve=False),
+    Study("launcher-spectra", "launcher-vibration", kind="calibrate", halve=False),
 ]
 
 
@@ -108,6 +112,17 @@ CLAIMS = [
             "rad/s²",
             _ratio(v),
             ["launcher-vibration"],
+        )  # fmt: skip
+        for k, v in PAPER.items()
+    ],
+    *[
+        Claim(
+            f"Figs. 6–7, spectral model: std of the {k.replace('_', ' ')} angular acceleration",
+            f"{v} rad/s²",
+            lambda r, k=k: r["launcher-spectra"][f"spectral_sigma_accel_{k}_rad_s2"],
+            "rad/s²",
+            _ratio(v),
+            ["launcher-spectra"],
         )  # fmt: skip
         for k, v in PAPER.items()
     ],
@@ -214,6 +229,9 @@ def reproduce(out: Path, quick: bool = False, workers: int = 2, progress=print) 
     out = out.resolve()
     for sub in ("logs", "summaries", "figures", "compare", "console"):
         (out / sub).mkdir(parents=True, exist_ok=True)
+    for st in STUDIES:
+        if st.kind == "calibrate":
+            (out / "figures" / st.key).mkdir(exist_ok=True)
     jobs = [(st, False) for st in STUDIES] + [(st, True) for st in STUDIES if st.halve]
     # the longest first, so that the two slots finish together
     jobs.sort(key=lambda j: (j[0].key not in ("battlefield", "launcher-vibration"), j[1]))
@@ -260,6 +278,8 @@ def draw_figures(out: Path, results: dict) -> dict[str, list[Path]]:
             continue
         if st.kind == "compare":
             figures[st.key] = [Path(p) for p in results[st.key]["figures"]]
+        elif st.kind == "calibrate":
+            figures[st.key] = [out / "figures" / st.key / "launcher_spectra.png"]
         else:
             figures[st.key] = plot_log(out / "logs" / f"{st.key}.mcap", out / "figures" / st.key)
     return figures
@@ -288,7 +308,7 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
             other = c.ours(halved)
             change = (other - value) / value if value else 0.0
             moved = f"{100 * change:+.3f} %" + (" **⚑ > 2 %**" if abs(change) > MOVES_FLAG else "")
-        elif c.studies == ["compare"]:
+        elif c.studies in (["compare"], ["launcher-spectra"]):
             moved = "(linear models: no physics step)"
         cmd = " ; ".join(f"`{commands[s]}`" for s in c.studies)
         shown = "none (not settled)" if value is None else f"{value:.4g} {c.unit}"

@@ -158,24 +158,11 @@ class Salvo:
             d.xfrc_applied[self.rail_guide, 3:] += np.cross(arm, force)
 
     def _leave(self, d: mujoco.MjData, launch: Launch) -> None:
-        m = self.model
         name = launch.missile
-        body, dof = self.body[name], self.dof[name]
         launch.state = "gone"
         launch.exit_time = float(d.time)
-        launch.exit_speed = float(d.qvel[dof])
-        d.xfrc_applied[body] = 0.0
-        m.dof_frictionloss[dof] = 0.0
-        lost = m.body_mass[body] * (1.0 - REMNANT)
-        m.body_mass[body] *= REMNANT
-        m.body_inertia[body] *= REMNANT
-        b = body
-        while b > 0:  # the subtree masses above it (the engine computes them at compile time)
-            m.body_subtreemass[b] -= lost
-            b = m.body_parentid[b]
-        m.body_subtreemass[0] -= lost
-        m.eq_data[self.latch[name], 0] = d.qpos[self.qadr[name]]
-        d.eq_active[self.latch[name]] = 1
+        launch.exit_speed = float(d.qvel[self.dof[name]])
+        depart(self.model, d, name)
 
     def end(self) -> None:
         """Restore the model (masses, friction, latch positions) for the next run of this scene."""
@@ -184,3 +171,22 @@ class Salvo:
 
     def summary(self) -> SalvoFigures:
         return SalvoFigures(tuple(launch.figures() for launch in self.launches))
+
+
+def depart(m: mujoco.MjModel, d: mujoco.MjData, missile: str) -> None:
+    """The missile has left its rail: what stays of it in the model is a massless remnant (REMNANT of
+    its mass and inertia) latched where it is, with no force or friction on it. Changes m and d."""
+    body, joint = m.body(missile).id, m.joint(f"{missile}_rail")
+    dof, latch = int(joint.dofadr[0]), m.equality(f"{missile}_latch").id
+    d.xfrc_applied[body] = 0.0
+    m.dof_frictionloss[dof] = 0.0
+    lost = m.body_mass[body] * (1.0 - REMNANT)
+    m.body_mass[body] *= REMNANT
+    m.body_inertia[body] *= REMNANT
+    b = body
+    while b > 0:  # the subtree masses above it (the engine computes them at compile time)
+        m.body_subtreemass[b] -= lost
+        b = m.body_parentid[b]
+    m.body_subtreemass[0] -= lost
+    m.eq_data[latch, 0] = d.qpos[joint.qposadr[0]]
+    d.eq_active[latch] = 1

@@ -135,7 +135,7 @@ BAD_OPTIONS = {
             "--live-port -1", "--live --live-port 80", "--no-log --out x.mcap", "--set nokey", "--set a.b.c=1",
             "--set pedestal=1", "nosuchscenario", "--out /no/such/folder/x.mcap", "--record-pedestal x.txt",
             "--set sim.timestep=1e-15", "--out x.txt", "--out /proc/x.mcap", "--summary-json ''",
-            "--out a.mcap --summary-json a.control-off.mcap"],
+            "--out a.mcap --companion-logs --summary-json a.control-off.mcap", "--no-log --companion-logs"],
     "params": ["nosuch.toml", "--set duration=", "--set =3"],
     "linearize": ["--out x.csv", "--out /no/such/x.npz", "release --bode /no/such/dir"],
     "tune": ["release --evaluations 0", "release --seeds a,b", "release --workers 0", "release --duration 0", "rest",
@@ -148,6 +148,9 @@ BAD_OPTIONS = {
     "paper-model": ["--set platform.imbalance=-1", "--summary-json /no/such/x.json"],
     "bench": ["--nope", "nosuchscenario", "--json /no/such/x.json", "--repeats 0"],
     "reproduce": ["--workers 0 --out r", "--out /no/such/r"],
+    "accuracy": ["--ladder x", "--ladder 3e-4", "--ladder 0,1e-4", "--workers 0", "--out /no/such/a", "--nope"],
+    "calibrate": ["nosuchscenario", "--set road.profile='flat'", "--set vehicle.speed=0", "--figure x.txt",
+                  "--summary-json /no/such/x.json", "--figure a.png --summary-json a.png", "--set nokey"],
     "info": ["missing.mcap", "notes.txt", "."],
     "plot": ["missing.mcap --out p", "notes.txt --out p"],
     "scenarios": ["extra"],
@@ -179,6 +182,8 @@ OUTPUTS = {
     "plot LOG --out OUTDIR": ["OUTDIR/"],
     "sweep rest --grid vehicle.speed=1 --duration 0.01 --out OUTDIR": ["OUTDIR/"],
     "reproduce --quick --out OUTDIR": ["OUTDIR/"],
+    "calibrate --summary-json OUT.json --figure OUT.png": ["OUT.json", "OUT.png"],
+    "accuracy --ladder 5e-4 --out OUTDIR": ["OUTDIR/"],
 }  # fmt: skip
 
 

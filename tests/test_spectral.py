@@ -1,0 +1,126 @@
+"""The launcher's spectral model (gyromj.spectral) and ``gyromj calibrate``: its parts against their
+closed forms, its σ against a long time-domain run (slow), its command line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from gyromj.cli import main
+from gyromj.road import coherence, iso8608_tracks
+from gyromj.spectral import (
+    KEYS,
+    aboard_weights,
+    cross_spectrum,
+    launcher_model,
+    launcher_spectra,
+    measurement,
+    road_lines,
+)
+
+from helpers import scenario
+
+
+def vibration(*overrides: str):
+    return scenario(*overrides, name="launcher-vibration")
+
+
+def test_the_roads_lines_carry_the_generated_roads_variance():
+    # Parseval: the harmonic superposition puts Gd(n_k) dn on each line of the left track, so the lines'
+    # powers sum to its variance (its grid is one whole period); round-off only (measured 4e-16). The right
+    # track mixes the left's harmonic with an independent one (coherence c): its lines have that power
+    # only in expectation (this seed's right track: 6 % less, in its few long waves).
+    s = vibration()
+    _, power = road_lines(s)
+    left, _ = iso8608_tracks(s.road, s.seed, s.vehicle.track)
+    assert np.mean(left**2) == pytest.approx(power.sum(), rel=1e-12)
+
+
+def test_the_cross_spectrum_is_the_coherence_across_and_the_wheelbase_delay_along():
+    s = vibration()
+    model = launcher_model(s)
+    n, _ = road_lines(s)
+    spectrum = cross_spectrum(s, model, n)
+    assert np.allclose(spectrum, spectrum.conj().transpose(0, 2, 1), rtol=0, atol=1e-15)  # Hermitian
+    assert np.all(np.abs(np.diagonal(spectrum, axis1=1, axis2=2)) == 1.0)
+    fl, fr, rl = 0, 1, 2  # CORNERS order: fl, fr, rl, rr
+    np.testing.assert_allclose(np.abs(spectrum[:, fl, fr]), coherence(s.road, n, s.vehicle.track), rtol=1e-14)
+    # front and rear on one track: the same road, the wheelbase later (phase 2 pi n L)
+    wheelbase = model.wheel_x[fl] - model.wheel_x[rl]
+    # at the static pose, the vehicle pitched a little under its load: measured 7.5e-6
+    assert wheelbase == pytest.approx(s.vehicle.wheelbase, rel=3e-5)
+    np.testing.assert_allclose(np.angle(spectrum[:, fl, rl] * np.exp(-2j * np.pi * n * wheelbase)), 0.0, atol=1e-9)
+
+
+def test_the_measurement_is_a_first_difference_then_the_butterworth():
+    s = vibration()
+    dt = s.sim.ctrl_dt
+    f = np.array([0.01, s.study.accel_lowpass])
+    response = measurement(s, f)
+    assert response[0] == pytest.approx(1.0, abs=1e-9)  # measured 1 - 3e-10 at 0.01 Hz
+    # at the corner: the Butterworth's half power (bilinear design: exact at the corner) times the first
+    # difference's sinc^2 (pi f T)
+    sinc = math.sin(math.pi * f[1] * dt) / (math.pi * f[1] * dt)
+    assert response[1] == pytest.approx(0.5 * sinc**2, rel=1e-9)
+
+
+def test_the_window_is_shared_by_the_missile_counts_as_they_are_fired():
+    s = vibration()
+    weights = aboard_weights(s)
+    times = s.launch_times
+    window = times[-1] + s.study.window_after - (times[0] - s.study.window_before)
+    assert sum(weights.values()) == pytest.approx(1.0, rel=1e-15)
+    assert weights[4] == pytest.approx(s.study.window_before / window)
+    assert weights[0] == pytest.approx(s.study.window_after / window)
+    assert aboard_weights(vibration("missiles.launch_count=0")) == {4: 1.0}
+
+
+def test_a_still_launcher_has_no_angular_acceleration_at_zero_frequency():
+    # A constant road height lifts the launcher without turning it: H(f) -> 0 as f -> 0 (as f^2, since a
+    # tilt is the second integral of its acceleration); at 1e-3 Hz measured 3e-9 of its 9 Hz peak.
+    model = launcher_model(vibration())
+    low, peak = np.abs(model.response(np.array([1e-3, 9.2]))).max(axis=(1, 2))
+    assert low < 1e-6 * peak
+
+
+@pytest.mark.slow
+def test_the_spectral_sigma_matches_a_long_time_domain_run(tmp_path):
+    # One whole period of the road (2000 m at 10 m/s = 200 s, about 2 minutes here), no salvo, the full
+    # nonlinear scene with its gyro platform carried uncontrolled (the spectral model locks it).
+    out = tmp_path / "td.json"
+    overrides = ["--set", "missiles.launch_count=0", "--set", "study.seeds=1", "--set", "sim.progress=false"]
+    assert (
+        main(["run", "launcher-vibration", *overrides, "--duration", "200", "--no-log", "--summary-json", str(out)])
+        == 0
+    )
+    measured = json.loads(out.read_text())
+    s = vibration("missiles.launch_count=0")
+    realized, expected = launcher_spectra(s, "realized").sigma, launcher_spectra(s, "expected").sigma
+    for key in KEYS:
+        run = measured[f"sigma_accel_{key}_rad_s2"]
+        # On this seed's own road the linear model meets the run within 0.55 % (measured: +0.55, +0.07,
+        # +0.52, -0.01 %); 1 % allows it: the transfer model, and the locked platform negligible.
+        assert realized[key] == pytest.approx(run, rel=0.01), key
+        # Over the road's random phases (the figure a calibration uses): within the issue's 3 % of the
+        # one run (measured +1.1, -0.4, +1.1, -2.8 %: this seed's right track against its expectation).
+        assert expected[key] == pytest.approx(run, rel=0.03), key
+
+
+def test_calibrate_prints_and_writes_the_four_figures(tmp_path, capsys):
+    out, picture = tmp_path / "c.json", tmp_path / "spectra.png"
+    assert main(["calibrate", "--summary-json", str(out), "--figure", str(picture)]) == 0
+    printed = capsys.readouterr().out
+    figures = json.loads(out.read_text())
+    for key in KEYS:
+        value = figures[f"spectral_sigma_accel_{key}_rad_s2"]
+        assert value > 0 and f"{value:9.3f}" in printed
+    assert figures["parameters_outside_bounds"] is None and "parameters_outside_bounds" in figures["unmeasured"]
+    assert picture.stat().st_size > 20_000
+    # nothing is replaced without --force, and bad input is one line naming the field
+    assert main(["calibrate", "--summary-json", str(out)]) == 2
+    assert main(["calibrate", "--set", "road.profile='flat'"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "--summary-json" in err[0] and "road.profile" in err[1] and len(err) == 2
