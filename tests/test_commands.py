@@ -16,7 +16,7 @@ from gyromj.cli import main
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = [b.name for b in gyromj.bundled_scenarios()]
 SUBCOMMANDS = ["run", "scenarios", "params", "linearize", "tune", "sweep", "compare", "paper-model", "bench",
-               "reproduce", "info", "plot", "view"]  # fmt: skip
+               "reproduce", "info", "plot", "view", "accuracy", "calibrate"]  # fmt: skip
 
 
 def call(argv: list[str]) -> tuple[int, str, str]:
@@ -107,14 +107,22 @@ def test_export_mjcf_writes_a_file_mujoco_loads_as_the_same_model(name, tmp_path
 def test_bench_breakdown_accounts_for_every_component_and_the_engine(tmp_path):
     # Where a control period goes: each component of the run by name, the engine, the divergence check;
     # no time is counted twice (the loop's own share, the remainder of the measured wall time, is not
-    # negative) and the engine's steps are the largest single part of a period (RK4 at 1e-4 s, ten steps
-    # per period, about five times the controller)
+    # negative) and the engine's steps are the largest single part of a period (RK4 at 1/6 ms, six steps
+    # per period, about six times the controller). --user-run: the run as a user starts it, its figures
+    # beside the bare engine's at 1e-4 s; the log's size per simulated second.
     out = tmp_path / "bench.json"
     status, printed, err = call(
-        ["bench", "bump", "--duration", "0.2", "--repeats", "1", "--breakdown", "--json", str(out)]
+        ["bench", "bump", "--duration", "0.2", "--repeats", "1", "--breakdown", "--user-run", "0.5", "--json", str(out)]
     )
     assert status == 0, err
-    parts = json.loads(out.read_text())["breakdown_us_per_control_period"]
+    figures = json.loads(out.read_text())
+    user = figures["user_run"]
+    assert user["simulated_s"] == 0.5 and user["wall_s"] > 0 and user["bare_engine_1e-4_wall_s"] > 0
+    assert user["speed_ratio"] == pytest.approx(user["bare_engine_1e-4_wall_s"] / user["wall_s"], rel=1e-12)
+    assert "as a user starts it" in printed and f"speed ratio {user['speed_ratio']:.2f}" in printed
+    assert figures["log_mb_per_simulated_s"] > 0 and "MB per simulated s" in printed
+    assert 0 < figures["engine_share_of_control_period"] < 1
+    parts = figures["breakdown_us_per_control_period"]
     for name in ("RoadDriver", "PlatformController", "Stabilisation", "McapLog", "Peaks", "divergence check"):
         assert parts[name] > 0, name
         assert name in printed
