@@ -299,7 +299,7 @@ class PlatformController:
             itae_rad_s2=self.itae,
             # to 2 % of the initial displacement; None without one of at least 1 mrad, or not settled by the end
             settling_time_s=self.last_unsettled if settled else None,
-            settled=settled,
+            settled=settled if displaced else None,  # nothing to settle from: unmeasured, not False
             settling_reason=None
             if settled
             else (
@@ -329,7 +329,7 @@ class ControlFigures(Part):
     lqr_spectral_radius: float
     itae_rad_s2: float
     settling_time_s: float | None
-    settled: bool
+    settled: bool | None
     max_abs_torque_nm: Mapping[str, float]
     saturation_fraction: Mapping[str, float]
     tracking_error_rel: float | None
@@ -338,6 +338,8 @@ class ControlFigures(Part):
     @property
     def unmeasured(self) -> Mapping[str, str]:
         out = {"settling_time_s": self.settling_reason} if self.settling_time_s is None and self.settling_reason else {}
+        if self.settled is None:
+            out["settled"] = self.settling_reason
         if self.tracking_error_rel is None:
             out["tracking_error_rel"] = "no cone reference"
         return out

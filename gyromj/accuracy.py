@@ -327,20 +327,43 @@ def study(ladder: Sequence[float], workers: int = 2) -> dict:
     }
 
 
+# The table's columns: measure -> heading (its unit in GATES).
+HEADINGS = {
+    "precession_rate": "precession",
+    "nutation_frequency": "nut. freq.",
+    "nutation_amplitude": "nut. decay",
+    "spin_drift": "spin drift",
+    "heave_frequency": "heave freq.",
+    "energy": "energy",
+    "headline": "headline",
+    "headline_db": "isolation",
+}
+
+
 def table(result: dict) -> str:
     """The study as a console table: each measure's error per timestep, * where a gate fails."""
     measures = list(GATES)
-    head = f"{'timestep s':>11} {'steps':>5} " + " ".join(f"{m[:12]:>12}" for m in measures) + "  battlefield s/s"
-    lines = [head]
+    head = f"{'h [s]':>11} {'steps':>6} " + " ".join(f"{HEADINGS[m]:>12}" for m in measures) + "  wall s/sim s"
+    units = f"{'':>11} {'per ms':>6} " + " ".join(f"{GATES[m].unit[:12]:>12}" for m in measures)
+    gates = f"{'gate':>11} {'':>6} " + " ".join(f"{GATES[m].limit:>11.0e} " for m in measures)
+    lines = [head, units, gates]
     for r in result["rows"]:
         cells = " ".join(f"{r['errors'][m]:>11.2e}{'*' if m in r['failed_gates'] else ' '}" for m in measures)
         lines.append(
-            f"{r['timestep_s']:>11.4e} {r['steps_per_control_period']:>5} {cells} "
+            f"{r['timestep_s']:>11.4e} {r['steps_per_control_period']:>6} {cells} "
             f"{r['wall_s_per_simulated_s']['battlefield']:>10.2f}"
         )
-    lines.append("gates: " + "; ".join(f"{k} <= {g.limit:g} ({g.unit})" for k, g in GATES.items()))
-    lines.append("* the gate fails; errors against closed forms, and against the reference run at "
-                 f"{result['reference_timestep_s']:.4g} s for the headline figures")  # fmt: skip
+    lines.append(
+        "errors: precession, nutation frequency, heave frequency and energy against their closed forms; nutation "
+        "decay (free, friction off) per second; spin drift over 1 s; headline figures and isolation [dB] against "
+        f"the reference run at {result['reference_timestep_s']:.4g} s"
+    )
+    lines.append(
+        "wall s/sim s: the battlefield run's wall seconds per simulated second, beside the study's other jobs "
+        "(indicative; speeds are gyromj bench's)"
+    )
+    if any(r["failed_gates"] for r in result["rows"]):
+        lines.append("* the gate fails")
     best = result["recommended_timestep_s"]
     lines.append(
         f"largest timestep holding every gate: {best:.6g} s" if best else "no timestep of the ladder holds every gate"
@@ -379,20 +402,27 @@ def figure(result: dict, path: Path) -> None:
 
 def parse_ladder(text: str) -> tuple[float, ...]:
     """--ladder: comma-separated timesteps in seconds, each a whole fraction 1 ms / n of the control period
-    (given to 1e-4, as 1.66667e-4; taken as 1 ms / n exactly)."""
+    (given to 1e-4, as 1.66667e-4; taken as 1 ms / n exactly), from 1e-6 s (sim.timestep's own bound)."""
+    entries = [v.strip() for v in text.split(",")]
+    if not any(entries):
+        raise ValueError("--ladder: give at least one timestep")
+    if not all(entries):
+        raise ValueError(f"--ladder: {text!r} has an empty entry")
     try:
-        values = [float(v) for v in text.split(",") if v.strip()]
+        values = [float(v) for v in entries]
     except ValueError:
         raise ValueError(f"--ladder: {text!r} is not a comma-separated list of timesteps in seconds") from None
-    if not values:
-        raise ValueError("--ladder: give at least one timestep")
     ladder = []
     for h in values:
         if not (0 < h <= 1e-3 and math.isfinite(h)):
             raise ValueError(f"--ladder: {h!r} s is not a timestep between 0 and the 1 ms control period")
+        if h < 1e-6:
+            raise ValueError(f"--ladder: {h!r} s is below the smallest timestep, 1e-06 s")
         n = round(1e-3 / h)
         if abs(n * h / 1e-3 - 1.0) > 1e-4:
             raise ValueError(f"--ladder: {h!r} s does not divide the 1 ms control period into whole steps")
+        if 1e-3 / n in ladder:
+            raise ValueError(f"--ladder: {h!r} s is given twice")
         ladder.append(1e-3 / n)
     return tuple(ladder)
 
@@ -411,15 +441,14 @@ def main(argv: list[str] | None = None) -> int:
     ladder = parse_ladder(args.ladder)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    if args.out is not None:
-        check_folder(args.out, "--out", args.force)
+    out = check_folder(args.out, "--out", args.force) if args.out is not None else None
     start = time.perf_counter()
     result = study(ladder, args.workers)
     result["wall_s"] = time.perf_counter() - start
     print(table(result))
-    if args.out is not None:
-        with replacing_folder(Path(args.out), args.force) as folder:
+    if out is not None:
+        with replacing_folder(out, args.force) as folder:
             (folder / "accuracy.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
             figure(result, folder / "accuracy.png")
-        print(f"wrote {args.out}/accuracy.json and accuracy.png")
+        print(f"wrote {out / 'accuracy.json'} and {out / 'accuracy.png'}")
     return 0

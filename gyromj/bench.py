@@ -232,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     for flag, value, low in (("--repeats", args.repeats, 1), ("--sweep-runs", args.sweep_runs, 0)):
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if not (args.duration > 0 and args.duration != float("inf")):
+        raise ValueError(f"--duration must be a finite number of simulated seconds > 0, got {args.duration}")
     for flag, value in (("--long", args.long), ("--user-run", args.user_run)):
         if not value >= 0 or value == float("inf"):
             raise ValueError(f"{flag} must be a finite number of seconds >= 0, got {value}")
@@ -274,7 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     overhead = best["closed loop, logged"] / best["closed loop, no logging"] - 1
     figures.update(logging_overhead=overhead, linearise_s=t_lin, lqr_design_s=t_lqr)
     figures["log_mb_per_simulated_s"] = log_mb_per_s
-    print(f"logging overhead (best to best): {100 * overhead:+.1f} %; the log: {log_mb_per_s:.3f} MB per simulated s")
+    print(f"logging overhead (best to best): {100 * overhead:+.1f} %; the log: {log_mb_per_s:.3f} MB per simulated s "
+          "(its fixed part, metadata and scene, counts more in a short run)")  # fmt: skip
     print(f"linearise (controlled subsystem): {1e3 * t_lin:.1f} ms; LQR design: {1e3 * t_lqr:.1f} ms")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     figures["peak_memory_mb"] = peak

@@ -152,7 +152,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.magnify is not None:  # else LogOptions' default, gyromj.foxscene.DEFAULT_MAGNIFICATION
             log = dataclasses.replace(log, magnification=args.magnify)
         log = dataclasses.replace(log, companions=args.companion_logs)
-    from gyromj.study import companion_logs
+    from gyromj.study import companion_logs, companions
+
+    if args.companion_logs and not companions(s):
+        print(f"  --companion-logs: {s.name} has no companion runs (study.seeds, study.control_off_baseline)",
+              file=sys.stderr)  # fmt: skip
 
     outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
     for label, path in companion_logs(s, log).items():  # beside the run's log

@@ -83,10 +83,14 @@ def check_output_path(path: Path, force: bool, flag: str = "--out") -> None:
 
 
 def check_folder(path: Path | str, flag: str, force: bool = False) -> Path:
-    """A folder a command will fill: refused if it exists (unless force) or cannot be made."""
+    """A folder a command will fill: refused if it exists (unless force; then it is replaced whole, once
+    the new one is complete), if it is the current folder or one above it, or if it cannot be made."""
     if not str(path).strip():
         raise LogPathError(f"{flag}: the path is empty; name a folder")
     path = Path(path)
+    here = Path.cwd().resolve()
+    if path.resolve() == here or path.resolve() in here.parents:  # --force would replace what holds the cwd
+        raise LogPathError(f"{flag} {path}: is the current folder or holds it; name a folder of its own")
     _check_parent(path, flag)
     if path.exists() and not path.is_dir():
         raise LogPathError(f"{flag} {path}: exists and is a file, not a folder")

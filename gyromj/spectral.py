@@ -189,6 +189,12 @@ def launcher_spectra(s: Scenario, road: str = "expected") -> LauncherSpectra:
         raise ValueError("vehicle.speed: the spectral model needs the vehicle moving (V_p > 0)")
     n, power = road_lines(s)
     f = n * s.vehicle.speed
+    nyquist = 0.5 / s.sim.ctrl_dt
+    if f[-1] > nyquist:  # the run samples at the control rate: above its Nyquist it would alias
+        raise ValueError(
+            f"vehicle.speed: at {s.vehicle.speed:g} m/s the road's shortest waves ({s.road.band[1]:g} cycle/m) "
+            f"reach {f[-1]:.4g} Hz, above the {nyquist:g} Hz the run's measurement can see"
+        )
     dn = 1.0 / s.road.length
     weights = aboard_weights(s)
     psd = np.zeros((len(f), len(KEYS)))

@@ -258,8 +258,8 @@ def run_study(
     companion_paths = list(companion_logs(s, log).values())
     if log is not None:  # every output checked before any work
         check_output_path(Path(log.path), log.force)
-        for path in companion_paths:
-            check_output_path(path, log.force)
+        for label, path in companion_logs(s, log).items():
+            check_output_path(path, log.force, flag=f"the {label} companion's log (--companion-logs)")
     existing = {p for p in companion_paths if p.exists()}
 
     def starting() -> None:  # a stop asked for during start-up ends it there

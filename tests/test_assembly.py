@@ -76,6 +76,8 @@ def test_summaries_equal_those_before_the_redesign(command_line_summaries, name)
     changed = {}
     if name == "release":  # the initial weights never settle in 5 s: reported as its length before
         changed["settling_time_s"] = "null"
+    else:  # no initial displacement to settle from: `settled` was false, and is unmeasured now
+        changed["settled"] = "null"
     if name == "battlefield-5s":
         # The salvo starts at 20 s: the launcher's window holds no sample in 5 s, and one seed has no
         # spread. The first release reported 0 for each; they are unmeasured now, with the reason.
