@@ -17,7 +17,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from gyromj.mcaplog import EPOCH_NS, METADATA_RUN, METADATA_SUMMARY
+from gyromj.mcaplog import EPOCH_NS, METADATA_PARAMETERS, METADATA_RUN, METADATA_SUMMARY
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -107,11 +107,15 @@ def describe(info: LogInfo) -> str:
     lines = [f"file       {info.path}"]
     lines.append("closed     yes" if info.closed else f"closed     NO: {info.stop_reason}")
     if info.first_ns is not None:
+        summary = info.metadata.get(METADATA_SUMMARY, {})
+        simulated = f"; the run simulated {json.loads(summary['sim_time_s']):.3f} s" if "sim_time_s" in summary else ""
         lines.append(
-            f"duration   {info.duration_s:.3f} s (simulated t = {(info.first_ns - EPOCH_NS) / 1e9:.3f} "
-            f"to {(info.last_ns - EPOCH_NS) / 1e9:.3f} s)"
+            f"duration   {info.duration_s:.3f} s of messages (simulated t = {(info.first_ns - EPOCH_NS) / 1e9:.3f} "
+            f"to {(info.last_ns - EPOCH_NS) / 1e9:.3f} s{simulated})"
         )
-    lines.append(f"scenario   {run.get('scenario', '?')}, seed {run.get('seed', '?')}")
+    parameters = info.metadata.get(METADATA_PARAMETERS, {})
+    mode = json.loads(parameters["control.mode"]) if "control.mode" in parameters else "?"
+    lines.append(f"scenario   {run.get('scenario', '?')}, seed {run.get('seed', '?')}, control.mode {mode}")
     lines.append(
         f"versions   gyromj {run.get('gyromj_version', '?')}, MuJoCo {run.get('mujoco_version', '?')}, "
         f"commit {run.get('git_commit', '?')}"
@@ -120,7 +124,8 @@ def describe(info: LogInfo) -> str:
         rates = f"signals {float(run['signal_rate_hz']):g} Hz, transforms {float(run.get('tf_rate_hz', 'nan')):g} Hz"
         if "magnification" in run:
             rates += f", magnified twin x{float(run['magnification']):g}"
-        lines.append(f"rates      {rates} (control {1 / float(run['ctrl_dt_s']):g} Hz)")
+        step = f", physics step {float(run['sim_timestep_s']) * 1e3:.4g} ms" if "sim_timestep_s" in run else ""
+        lines.append(f"rates      {rates} (control {1 / float(run['ctrl_dt_s']):g} Hz{step})")
     lines.append(f"messages   {sum(info.message_counts.values())}")
     for topic in sorted(info.message_counts):
         lines.append(f"  {topic:<20} {info.message_counts[topic]:>9}  {info.schemas.get(topic, '')}")

@@ -302,7 +302,7 @@ def _describe(exc: ValidationError) -> str:
     """First error as 'field: rule, got value [unit]' (one line)."""
     err = exc.errors()[0]
     loc = tuple(p for p in err["loc"] if not isinstance(p, int))
-    dotted = ".".join(str(p) for p in err["loc"])
+    dotted = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"]).lstrip(".")
     if err["type"] == "extra_forbidden":
         owner, _ = _field_info(loc)
         known = ", ".join(f.alias or k for k, f in owner.model_fields.items()) if owner else ""
@@ -319,6 +319,17 @@ def _describe(exc: ValidationError) -> str:
     if isinstance(value, float) and not math.isfinite(value):
         shown = str(value)
     rule = str(err["msg"]).replace("Input should be", "must be").replace("List should", "must")
+    context = err.get("ctx") or {}
+    if err["type"] == "list_type":  # a scalar where the field holds a list
+        rule = "must be a list ([a, b, ...])"
+    elif err["type"] in ("too_short", "too_long"):
+        low, high = context.get("min_length"), context.get("max_length")
+        count = (
+            f"{low} items"
+            if low is not None and low == high
+            else (f"at least {low} items" if err["type"] == "too_short" else f"at most {high} items")
+        )
+        rule = f"must have {count}"
     if err["type"] == "string_pattern_mismatch" and info is not None:
         rule = f"must be a {info.description}"
     why = f" ({info.description})" if err["type"] == "literal_error" and info is not None else ""

@@ -475,3 +475,15 @@ def test_the_mount_frames_point_along_their_elements():
         z_world = rot @ Rotation.from_quat(quat, scalar_first=True).apply([0.0, 0.0, 1.0])
         along = d.site_xpos[upper] - d.site_xpos[lower]
         np.testing.assert_allclose(z_world, along / np.linalg.norm(along), atol=1e-12)  # round-off
+
+
+def test_info_says_what_run_it_was(bump_log, capsys):
+    # The control mode (a control-off companion's log says so), the physics step, and the span of the
+    # messages beside the simulated time (the last sample is a signal period before the end).
+    path, scene, _, _ = bump_log
+    assert main(["info", str(path)]) == 0
+    printed = capsys.readouterr().out
+    s = scene.scenario
+    assert f"control.mode {s.control.mode}" in printed
+    assert f"physics step {s.sim.timestep * 1e3:.4g} ms" in printed
+    assert "s of messages" in printed and "the run simulated" in printed
