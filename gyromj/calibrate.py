@@ -4,15 +4,28 @@ Prints the spectral estimate (gyromj.spectral) of the standard deviations of the
 angular accelerations in pitch and tilt for the scenario's parameters, beside the paper's, and the time
 it took (about a second: the figure a calibration can afford to evaluate many times). ``--summary-json F``
 writes them; ``--figure F.png`` draws the four acceleration PSDs with their dominant frequencies.
+
+``--fit --out FILE.toml`` calibrates the launcher's unpublished parameters (:data:`PARAMETERS`: masses,
+inertias, centre-of-mass heights, element positions, stiffness and damping of each body's elements),
+each inside the plausibility bound argued in docs/sources.md §4, by differential evolution
+(``scipy.optimize.differential_evolution``) on the spectral model: the sum of the squared log ratios of
+the four figures to the paper's. It writes the scenario with the parameters it found (``gyromj run
+FILE.toml`` runs it) and reports each parameter against its bound. Damping is searched as the damping
+ratio of each body's heave on its elements, zeta = c / sqrt(k m) per element (m the mass it carries).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from gyromj.parameters import Turret
 from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
 LABELS = {
@@ -23,16 +36,154 @@ LABELS = {
 }
 
 
-def summary(spectra, seconds: float) -> dict:
+@dataclass(frozen=True)
+class Bound:
+    """One calibrated parameter: its scenario key, its plausibility bound and whether it is searched in
+    log space. ``key`` may be a pseudo-key: ``<body>.mount_damping_ratio`` (zeta, converted to the
+    elements' c) or ``turret.platform_inertia_scale`` (all three of the platform's principal inertias)."""
+
+    key: str
+    low: float
+    high: float
+    log: bool = False
+
+
+# The turret platform's principal inertias of the parameter set, which platform_inertia_scale multiplies.
+PLATFORM_INERTIA = tuple(Turret().platform_inertia)
+# The bounds' arguments are in docs/sources.md §4 ("Calibration bounds").
+PARAMETERS = (
+    Bound("pedestal.mass", 250.0, 800.0, log=True),
+    Bound("pedestal.tilt_inertia", 20.0, 150.0, log=True),
+    Bound("pedestal.pitch_inertia", 25.0, 180.0, log=True),
+    Bound("pedestal.com_height", 0.15, 0.6),
+    Bound("pedestal.mount_half_length", 0.4, 0.8),
+    Bound("pedestal.mount_half_width", 0.35, 0.75),
+    Bound("pedestal.mount_stiffness", 2e5, 5e6, log=True),
+    Bound("pedestal.mount_damping_ratio", 0.01, 0.2, log=True),
+    Bound("turret.platform_mass", 200.0, 500.0, log=True),
+    Bound("turret.rail_guide_mass", 150.0, 400.0, log=True),
+    Bound("turret.platform_inertia_scale", 0.5, 2.0, log=True),
+    Bound("turret.platform_com_height", 0.05, 0.4),
+    Bound("turret.rail_pivot_height", 0.2, 0.8),
+    Bound("turret.mount_half_length", 0.3, 0.7),
+    Bound("turret.mount_half_width", 0.2, 0.6),
+    Bound("turret.mount_stiffness", 2e5, 5e6, log=True),
+    Bound("turret.mount_damping_ratio", 0.01, 0.2, log=True),
+)
+
+
+def carried_masses(s) -> dict[str, float]:
+    """The mass each body's elements carry [kg] (the compiled model's subtree masses)."""
+    from gyromj.model import build
+
+    m = build(s).model
+    return {body: float(m.body_subtreemass[m.body(body).id]) for body in ("pedestal", "turret")}
+
+
+def current_values(s, carried: dict[str, float]) -> dict[str, float]:
+    """Each PARAMETERS key's value in scenario s (damping as its ratio; the inertia scale as 1 when the
+    platform's inertias are the scenario's)."""
+    flat = s.flat()
+    out = {}
+    for b in PARAMETERS:
+        body, name = b.key.split(".")
+        if name == "mount_damping_ratio":
+            k, c = flat[f"{body}.mount_stiffness"], flat[f"{body}.mount_damping"]
+            out[b.key] = float(np.mean(c) / np.sqrt(np.mean(k) * carried[body]))
+        elif name == "platform_inertia_scale":  # against the parameter set's estimate
+            out[b.key] = float(np.mean(np.divide(flat["turret.platform_inertia"], PLATFORM_INERTIA)))
+        else:
+            value = flat[b.key]
+            out[b.key] = float(np.mean(value)) if isinstance(value, list) else float(value)
+    return out
+
+
+def outside_bounds(values: dict[str, float]) -> list[str]:
+    """The PARAMETERS keys whose value lies outside its bound."""
+    return [b.key for b in PARAMETERS if not b.low <= values[b.key] <= b.high]
+
+
+def overrides(values: dict[str, float], base, carried: dict[str, float]) -> list[str]:
+    """--set overrides that give scenario ``base`` these PARAMETERS values. The carried masses move with
+    the candidate's masses (linearly: a subtree mass is a sum)."""
+    t = base.turret
+    turret_change = (
+        values["turret.platform_mass"] + values["turret.rail_guide_mass"] - t.platform_mass - t.rail_guide_mass
+    )
+    carried = {
+        "pedestal": carried["pedestal"] + values["pedestal.mass"] - base.pedestal.mass + turret_change,
+        "turret": carried["turret"] + turret_change,
+    }
+    out = []
+    for b in PARAMETERS:
+        body, name = b.key.split(".")
+        v = float(values[b.key])
+        if name == "mount_damping_ratio":
+            c = v * math.sqrt(values[f"{body}.mount_stiffness"] * carried[body])
+            out.append(f"{body}.mount_damping=[{c!r}, {c!r}, {c!r}, {c!r}]")
+        elif name == "mount_stiffness":
+            out.append(f"{b.key}=[{v!r}, {v!r}, {v!r}, {v!r}]")
+        elif name == "platform_inertia_scale":
+            out.append(f"turret.platform_inertia=[{', '.join(repr(v * i) for i in PLATFORM_INERTIA)}]")
+        else:
+            out.append(f"{b.key}={v!r}")
+    return out
+
+
+def _to_values(x: np.ndarray) -> dict[str, float]:
+    return {b.key: float(math.exp(v) if b.log else v) for b, v in zip(PARAMETERS, x)}
+
+
+# The objective of a point MuJoCo refuses to compile: far above any reachable one (four log ratios of 10x
+# give 21), so the search leaves it.
+INFEASIBLE = 100.0
+
+
+class Objective:
+    """sum over the four figures of log^2(spectral / paper), for a point of the search (picklable)."""
+
+    def __init__(self, scenario: str, overrides_given: list[str]):
+        from gyromj.scenario import load
+
+        self.scenario, self.given = scenario, overrides_given
+        self.base = load(scenario, overrides_given)
+        self.carried = carried_masses(self.base)
+
+    def __call__(self, x: np.ndarray) -> float:
+        from gyromj.scenario import load
+        from gyromj.spectral import launcher_spectra
+
+        s = load(self.scenario, [*self.given, *overrides(_to_values(x), self.base, self.carried)])
+        try:
+            sigma = launcher_spectra(s).sigma
+        except ValueError as exc:  # a body no rigid body can be (its principal inertias' triangle inequality)
+            if "inertia must satisfy" not in str(exc):
+                raise
+            return INFEASIBLE
+        return float(sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER))
+
+
+def fit(scenario: str, given: list[str], generations: int, popsize: int, workers: int, seed: int):
+    """The calibration: (values found, objective, evaluations)."""
+    from scipy.optimize import differential_evolution
+
+    objective = Objective(scenario, given)
+    bounds = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in PARAMETERS]
+    result = differential_evolution(
+        objective, bounds, maxiter=generations, popsize=popsize, seed=seed, workers=workers,
+        updating="deferred" if workers > 1 else "immediate", polish=False, tol=1e-8,
+    )  # fmt: skip
+    return _to_values(result.x), float(result.fun), int(result.nfev), objective
+
+
+def summary(spectra, seconds: float, outside: list[str]) -> dict:
     """The command's figures under stable keys (docs/summary.md)."""
     out: dict = {f"spectral_sigma_accel_{k}_rad_s2": v for k, v in spectra.sigma.items()}
     out["spectral_dominant_frequency_hz"] = spectra.dominant_hz()
     out["spectral_missiles_aboard_weights"] = {str(k): v for k, v in sorted(spectra.weights.items())}
     out["paper_sigma_accel_rad_s2"] = dict(PAPER)
     out["wall_time_s"] = seconds
-    # the plausibility bounds come with the calibration itself (issue 15): none to be outside of yet
-    out["parameters_outside_bounds"] = None
-    out["unmeasured"] = {"parameters_outside_bounds": "no plausibility bounds are set yet (the calibration search)"}
+    out["parameters_outside_bounds"] = outside  # PARAMETERS keys outside their bound (docs/sources.md §4)
     return out
 
 
@@ -63,6 +214,61 @@ def figure(spectra, title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string is a JSON string
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def scenario_toml(scenario: str, given: list[str], header: str, name: str) -> str:
+    """The scenario file ``scenario`` under a new name with the overrides ``given`` written into it (its
+    tables one level deep, as every scenario file is)."""
+    import tomllib
+
+    from gyromj.scenario import _set_dotted, parse_override, resolve_path
+
+    raw = tomllib.loads(resolve_path(scenario).read_text(encoding="utf-8"))
+    raw["name"] = name
+    for item in given:
+        _set_dotted(raw, *parse_override(item))
+    lines = [f"# {line}" for line in header.splitlines()]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in raw.items() if not isinstance(v, dict)]
+    for table, entries in raw.items():
+        if isinstance(entries, dict):
+            lines += ["", f"[{table}]", *(f"{k} = {_toml_value(v)}" for k, v in entries.items())]
+    return "\n".join(lines) + "\n"
+
+
+def _print_figures(spectra, seconds: float, title: str) -> None:
+    dominant = spectra.dominant_hz()
+    print(f"{title}: launcher angular accelerations from the spectral model (rad/s², body axes)")
+    print(f"  {'figure':<16} {'paper':>9} {'spectral':>9} {'ratio':>7} {'peak Hz':>8}")
+    for key, value in spectra.sigma.items():
+        print(f"  {LABELS[key]:<16} {PAPER[key]:9.3f} {value:9.3f} {value / PAPER[key]:7.3f} {dominant[key]:8.2f}")
+    aboard = ", ".join(f"{k}: {w:.0%}" for k, w in sorted(spectra.weights.items(), reverse=True))
+    print(f"  missiles aboard over the statistics' window: {aboard}")
+    print(f"  computed in {seconds:.2f} s")
+
+
+def parameter_table(values: dict[str, float]) -> tuple[list[str], dict[str, dict]]:
+    """Each calibrated parameter against its bound: printed lines and their JSON (``at_bound``: within
+    1 % of the range, in the search's own scale, of an end)."""
+    lines, table = [f"  {'parameter':<34} {'value':>11} {'bound':>21}  position"], {}
+    for b in PARAMETERS:
+        v = values[b.key]
+        scale = math.log if b.log else float
+        position = (scale(v) - scale(b.low)) / (scale(b.high) - scale(b.low)) if b.low <= v <= b.high else None
+        at = None if position is None else "low" if position < 0.01 else "high" if position > 0.99 else None
+        table[b.key] = {"value": v, "low": b.low, "high": b.high, "at_bound": at}
+        where = "OUTSIDE" if position is None else f"{100 * position:5.1f} %" + (f"  (at its {at} bound)" if at else "")
+        lines.append(f"  {b.key:<34} {v:11.4g} {f'[{b.low:g}, {b.high:g}]':>21}  {where}")
+    return lines, table
+
+
 def main(argv: list[str] | None = None) -> int:
     from gyromj.cli import Parser
     from gyromj.outputs import check_distinct, check_file, replacing, write_text
@@ -74,30 +280,63 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
     parser.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
     parser.add_argument("--figure", metavar="FILE.png", help="draw the four PSDs to FILE.png")
+    parser.add_argument("--fit", action="store_true", help="calibrate the launcher's parameters inside their bounds")
+    parser.add_argument("--out", metavar="FILE.toml", help="with --fit: the scenario with the parameters found")
+    parser.add_argument("--generations", type=int, default=30, help="with --fit: differential evolution's generations")
+    parser.add_argument("--popsize", type=int, default=8, help="with --fit: population per parameter (default 8)")
+    parser.add_argument("--workers", type=int, default=2, help="with --fit: local processes (default 2)")
+    parser.add_argument("--seed", type=int, default=0, help="with --fit: the search's seed")
     parser.add_argument(
         "--force", action="store_true", help="replace existing outputs (once the new ones are complete)"
     )
     args = parser.parse_args(argv)
+    if args.fit and not args.out:
+        raise ValueError("--fit needs --out FILE.toml for the scenario with the parameters found")
+    if args.out and not args.fit:
+        raise ValueError("--out is the scenario --fit writes: give --fit with it")
+    for flag, value, low in (("--generations", args.generations, 1), ("--popsize", args.popsize, 2),
+                             ("--workers", args.workers, 1), ("--seed", args.seed, 0)):  # fmt: skip
+        if value < low:
+            raise ValueError(f"{flag} must be >= {low}, got {value}")
     summary_path = check_file(args.summary_json, "--summary-json", args.force) if args.summary_json else None
     figure_path = check_file(args.figure, "--figure", args.force, (".png",)) if args.figure else None
-    check_distinct({"--summary-json": summary_path, "--figure": figure_path})
+    out_path = check_file(args.out, "--out", args.force, (".toml",)) if args.out else None
+    check_distinct({"--summary-json": summary_path, "--figure": figure_path, "--out": out_path})
     s = load(args.scenario, args.set)
+    launcher_spectra(s)  # refuses what the spectral model cannot take, before a search starts
+    extra: dict = {}
+    if args.fit:
+        start = time.perf_counter()
+        values, cost, evaluations, objective = fit(
+            args.scenario, args.set, args.generations, args.popsize, args.workers, args.seed
+        )
+        found = overrides(values, objective.base, objective.carried)
+        header = (
+            f"{s.name}, calibrated by `gyromj calibrate {args.scenario} --fit` ({args.generations} generations, "
+            f"population {args.popsize} per parameter, seed {args.seed}):\n"
+            f"{evaluations} evaluations of the spectral model, objective {cost:.4g}, in "
+            f"{time.perf_counter() - start:.0f} s; bounds in docs/sources.md §4"
+        )
+        text = scenario_toml(args.scenario, [*args.set, *found], header, out_path.stem)
+        print(f"calibrated in {time.perf_counter() - start:.0f} s: {evaluations} evaluations, objective {cost:.4g}")
+        lines, table = parameter_table(values)
+        print("\n".join(lines))
+        write_text(out_path, text, args.force)
+        print(f"  scenario written to {out_path} (run it with: gyromj run {out_path})")
+        s = load(str(out_path))
+        extra = {"fit": {"parameters": table, "objective": cost, "evaluations": evaluations, "scenario": str(out_path)}}
     start = time.perf_counter()
     spectra = launcher_spectra(s)
     seconds = time.perf_counter() - start
-    dominant = spectra.dominant_hz()
-    print(f"scenario {s.name}: launcher angular accelerations from the spectral model (rad/s², body axes)")
-    print(f"  {'figure':<16} {'paper':>9} {'spectral':>9} {'ratio':>7} {'peak Hz':>8}")
-    for key, value in spectra.sigma.items():
-        print(f"  {LABELS[key]:<16} {PAPER[key]:9.3f} {value:9.3f} {value / PAPER[key]:7.3f} {dominant[key]:8.2f}")
-    aboard = ", ".join(f"{k}: {w:.0%}" for k, w in sorted(spectra.weights.items(), reverse=True))
-    print(f"  missiles aboard over the statistics' window: {aboard}")
-    print(f"  computed in {seconds:.2f} s")
+    _print_figures(spectra, seconds, f"scenario {s.name}")
+    outside = outside_bounds(current_values(s, carried_masses(s)))
+    print(f"  parameters outside their bounds: {', '.join(outside) if outside else 'none'}")
     if figure_path is not None:
         with replacing(figure_path, args.force) as temporary:
             figure(spectra, s.name, temporary)
         print(f"  figure written to {figure_path}")
     if summary_path is not None:
-        write_text(summary_path, json.dumps(summary(spectra, seconds), indent=2) + "\n", args.force)
+        figures = {**summary(spectra, seconds, outside), **extra}
+        write_text(summary_path, json.dumps(figures, indent=2) + "\n", args.force)
         print(f"  summary written to {summary_path}")
     return 0

@@ -153,7 +153,9 @@ BAD_OPTIONS = {
                  "--ladder 1e-9", "--workers 0", "--out /no/such/a", "--out . --force", "--out .. --force", "--nope"],
     "calibrate": ["nosuchscenario", "--set road.profile='flat'", "--set vehicle.speed=0", "--set vehicle.speed=1e6",
                   "--figure x.txt",
-                  "--summary-json /no/such/x.json", "--figure a.png --summary-json a.png", "--set nokey"],
+                  "--summary-json /no/such/x.json", "--figure a.png --summary-json a.png", "--set nokey",
+                  "--fit", "--out x.toml", "--fit --out x.txt", "--fit --out x.toml --popsize 1",
+                  "--fit --out x.toml --workers 0", "--fit --out /no/such/x.toml"],
     "info": ["missing.mcap", "notes.txt", "."],
     "plot": ["missing.mcap --out p", "notes.txt --out p"],
     "scenarios": ["extra"],
@@ -186,6 +188,7 @@ OUTPUTS = {
     "sweep rest --grid vehicle.speed=1 --duration 0.01 --out OUTDIR": ["OUTDIR/"],
     "reproduce --quick --out OUTDIR": ["OUTDIR/"],
     "calibrate --summary-json OUT.json --figure OUT.png": ["OUT.json", "OUT.png"],
+    "calibrate --fit --out OUT.toml --generations 1 --popsize 2": ["OUT.toml"],
     "accuracy --ladder 5e-4 --out OUTDIR": ["OUTDIR/"],
 }  # fmt: skip
 

@@ -117,10 +117,64 @@ def test_calibrate_prints_and_writes_the_four_figures(tmp_path, capsys):
     for key in KEYS:
         value = figures[f"spectral_sigma_accel_{key}_rad_s2"]
         assert value > 0 and f"{value:9.3f}" in printed
-    assert figures["parameters_outside_bounds"] is None and "parameters_outside_bounds" in figures["unmeasured"]
+    assert figures["parameters_outside_bounds"] == []  # the bundled parameters are inside their bounds
     assert picture.stat().st_size > 20_000
     # nothing is replaced without --force, and bad input is one line naming the field
     assert main(["calibrate", "--summary-json", str(out)]) == 2
     assert main(["calibrate", "--set", "road.profile='flat'"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert "--summary-json" in err[0] and "road.profile" in err[1] and len(err) == 2
+
+
+def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
+    # A tiny search (one generation, 68 evaluations, about 30 s): its scenario file, run through the
+    # spectral model again, gives the objective the search reported, and every parameter is inside its bound.
+    from gyromj.calibrate import PARAMETERS, carried_masses, current_values, outside_bounds
+    from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
+
+    out, figures = tmp_path / "found.toml", tmp_path / "found.json"
+    args = [
+        "calibrate",
+        "--fit",
+        "--out",
+        str(out),
+        "--generations",
+        "1",
+        "--popsize",
+        "2",
+        "--summary-json",
+        str(figures),
+    ]
+    assert main(args) == 0
+    fit = json.loads(figures.read_text())["fit"]
+    s = scenario(name=str(out))
+    assert s.name == "found"
+    sigma = launcher_spectra(s).sigma
+    objective = sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER)
+    assert objective == pytest.approx(fit["objective"], rel=1e-9)  # round-off of the file's repr'd floats
+    values = current_values(s, carried_masses(s))
+    assert outside_bounds(values) == [] and json.loads(figures.read_text())["parameters_outside_bounds"] == []
+    for b in PARAMETERS:
+        assert b.low <= fit["parameters"][b.key]["value"] <= b.high
+        # the file holds the point found (the damping as c from the ratio and the carried mass)
+        assert values[b.key] == pytest.approx(fit["parameters"][b.key]["value"], rel=1e-9), b.key
+    assert "parameters outside their bounds: none" in capsys.readouterr().out
+
+
+def test_parameters_outside_their_bounds_are_listed(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["calibrate", "--set", "pedestal.com_height=1.0", "--summary-json", str(out)]) == 0
+    assert json.loads(out.read_text())["parameters_outside_bounds"] == ["pedestal.com_height"]
+    assert "parameters outside their bounds: pedestal.com_height" in capsys.readouterr().out
+    # a heavier pedestal also lowers its elements' damping ratio below its bound (zeta = c / sqrt(k m))
+    assert main(["calibrate", "--set", "pedestal.mass=5000", "--summary-json", str(out), "--force"]) == 0
+    assert json.loads(out.read_text())["parameters_outside_bounds"] == ["pedestal.mass", "pedestal.mount_damping_ratio"]
+    capsys.readouterr()
+    for bad, names in (
+        (["--fit"], "--out"),
+        (["--out", "x.toml"], "--fit"),
+        (["--fit", "--out", "x.toml", "--generations", "0"], "--generations"),
+    ):
+        assert main(["calibrate", *bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and names in err
