@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,7 +59,7 @@ PARAMETERS = (
     Bound("pedestal.com_height", 0.15, 0.6),
     Bound("pedestal.mount_half_length", 0.4, 0.8),
     Bound("pedestal.mount_half_width", 0.35, 0.75),
-    Bound("pedestal.mount_stiffness", 2e5, 5e6, log=True),
+    Bound("pedestal.mount_stiffness", 1e5, 5e6, log=True),
     Bound("pedestal.mount_damping_ratio", 0.01, 0.2, log=True),
     Bound("turret.platform_mass", 200.0, 500.0, log=True),
     Bound("turret.rail_guide_mass", 150.0, 400.0, log=True),
@@ -67,9 +68,12 @@ PARAMETERS = (
     Bound("turret.rail_pivot_height", 0.2, 0.8),
     Bound("turret.mount_half_length", 0.3, 0.7),
     Bound("turret.mount_half_width", 0.2, 0.6),
-    Bound("turret.mount_stiffness", 2e5, 5e6, log=True),
+    Bound("turret.mount_stiffness", 1e5, 5e6, log=True),
     Bound("turret.mount_damping_ratio", 0.01, 0.2, log=True),
 )
+
+
+BOUNDS = {b.key: b for b in PARAMETERS}
 
 
 def carried_masses(s) -> dict[str, float]:
@@ -98,9 +102,37 @@ def current_values(s, carried: dict[str, float]) -> dict[str, float]:
     return out
 
 
-def outside_bounds(values: dict[str, float]) -> list[str]:
-    """The PARAMETERS keys whose value lies outside its bound."""
-    return [b.key for b in PARAMETERS if not b.low <= values[b.key] <= b.high]
+def element_values(s, carried: dict[str, float]) -> dict[str, list[float]]:
+    """Each PARAMETERS key's values in scenario s, one per element where the parameter has one (each
+    element's damping ratio c_i / sqrt(k_i m)), else one."""
+    flat = s.flat()
+    out = {}
+    for b in PARAMETERS:
+        body, name = b.key.split(".")
+        if name == "mount_damping_ratio":
+            k, c = flat[f"{body}.mount_stiffness"], flat[f"{body}.mount_damping"]
+            out[b.key] = [float(ci / math.sqrt(ki * carried[body])) for ki, ci in zip(k, c)]
+        elif name == "platform_inertia_scale":
+            out[b.key] = [float(i / e) for i, e in zip(flat["turret.platform_inertia"], PLATFORM_INERTIA)]
+        else:
+            value = flat[b.key]
+            out[b.key] = [float(v) for v in value] if isinstance(value, list) else [float(value)]
+    return out
+
+
+def outside_bounds(s, carried: dict[str, float]) -> list[str]:
+    """The PARAMETERS keys of which any value (any element's) lies outside its bound."""
+    values = element_values(s, carried)
+    return [b.key for b in PARAMETERS if not all(b.low <= v <= b.high for v in values[b.key])]
+
+
+def unit(key: str) -> str:
+    """The unit of a PARAMETERS key (the parameter set's; "-" for a ratio or a scale)."""
+    from gyromj.scenario import field_info
+
+    if key.endswith(("_ratio", "_scale")):
+        return "-"
+    return field_info(key).json_schema_extra["unit"]
 
 
 def overrides(values: dict[str, float], base, carried: dict[str, float]) -> list[str]:
@@ -150,6 +182,7 @@ class Objective:
         self.carried = carried_masses(self.base)
 
     def __call__(self, x: np.ndarray) -> float:
+        from gyromj.model import impossible_inertia
         from gyromj.scenario import load
         from gyromj.spectral import launcher_spectra
 
@@ -157,7 +190,7 @@ class Objective:
         try:
             sigma = launcher_spectra(s).sigma
         except ValueError as exc:  # a body no rigid body can be (its principal inertias' triangle inequality)
-            if "inertia must satisfy" not in str(exc):
+            if not impossible_inertia(exc):
                 raise
             return INFEASIBLE
         return float(sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER))
@@ -257,15 +290,15 @@ def _print_figures(spectra, seconds: float, title: str) -> None:
 def parameter_table(values: dict[str, float]) -> tuple[list[str], dict[str, dict]]:
     """Each calibrated parameter against its bound: printed lines and their JSON (``at_bound``: within
     1 % of the range, in the search's own scale, of an end)."""
-    lines, table = [f"  {'parameter':<34} {'value':>11} {'bound':>21}  position"], {}
+    lines, table = [f"  {'parameter':<34} {'value':>11} {'bound':>21} {'unit':>7}  position"], {}
     for b in PARAMETERS:
         v = values[b.key]
         scale = math.log if b.log else float
         position = (scale(v) - scale(b.low)) / (scale(b.high) - scale(b.low)) if b.low <= v <= b.high else None
         at = None if position is None else "low" if position < 0.01 else "high" if position > 0.99 else None
-        table[b.key] = {"value": v, "low": b.low, "high": b.high, "at_bound": at}
+        table[b.key] = {"value": v, "low": b.low, "high": b.high, "unit": unit(b.key), "at_bound": at}
         where = "OUTSIDE" if position is None else f"{100 * position:5.1f} %" + (f"  (at its {at} bound)" if at else "")
-        lines.append(f"  {b.key:<34} {v:11.4g} {f'[{b.low:g}, {b.high:g}]':>21}  {where}")
+        lines.append(f"  {b.key:<34} {v:11.4g} {f'[{b.low:g}, {b.high:g}]':>21} {unit(b.key):>7}  {where}")
     return lines, table
 
 
@@ -311,9 +344,10 @@ def main(argv: list[str] | None = None) -> int:
             args.scenario, args.set, args.generations, args.popsize, args.workers, args.seed
         )
         found = overrides(values, objective.base, objective.carried)
+        command = " ".join(["gyromj", "calibrate", *(argv if argv is not None else sys.argv[2:])])
         header = (
-            f"{s.name}, calibrated by `gyromj calibrate {args.scenario} --fit` ({args.generations} generations, "
-            f"population {args.popsize} per parameter, seed {args.seed}):\n"
+            f"{s.name}, calibrated by `{command}`\n({args.generations} generation(s), population "
+            f"{args.popsize} per parameter, seed {args.seed}):\n"
             f"{evaluations} evaluations of the spectral model, objective {cost:.4g}, in "
             f"{time.perf_counter() - start:.0f} s; bounds in docs/sources.md §4"
         )
@@ -329,8 +363,12 @@ def main(argv: list[str] | None = None) -> int:
     spectra = launcher_spectra(s)
     seconds = time.perf_counter() - start
     _print_figures(spectra, seconds, f"scenario {s.name}")
-    outside = outside_bounds(current_values(s, carried_masses(s)))
-    print(f"  parameters outside their bounds: {', '.join(outside) if outside else 'none'}")
+    carried = carried_masses(s)
+    outside = outside_bounds(s, carried)
+    values = element_values(s, carried)
+    shown = [f"{k} ({', '.join(f'{v:.4g}' for v in values[k])} {unit(k)}; bound {BOUNDS[k].low:g}-{BOUNDS[k].high:g})"
+             for k in outside]  # fmt: skip
+    print(f"  parameters outside their bounds (docs/sources.md §4): {'; '.join(shown) if shown else 'none'}")
     if figure_path is not None:
         with replacing(figure_path, args.force) as temporary:
             figure(spectra, s.name, temporary)

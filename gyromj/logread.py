@@ -125,7 +125,7 @@ def describe(info: LogInfo) -> str:
         if "magnification" in run:
             rates += f", magnified twin x{float(run['magnification']):g}"
         step = f", physics step {float(run['sim_timestep_s']) * 1e3:.4g} ms" if "sim_timestep_s" in run else ""
-        lines.append(f"rates      {rates} (control {1 / float(run['ctrl_dt_s']):g} Hz{step})")
+        lines.append(f"rates      {rates} (control period {float(run['ctrl_dt_s']) * 1e3:g} ms{step})")
     lines.append(f"messages   {sum(info.message_counts.values())}")
     for topic in sorted(info.message_counts):
         lines.append(f"  {topic:<20} {info.message_counts[topic]:>9}  {info.schemas.get(topic, '')}")

@@ -327,9 +327,36 @@ def scene_xml(scene: Scene) -> str:
     return re.sub(r'(<option\b[^>]*?\btimestep=")[^"]*"', lambda m: f'{m.group(1)}{timestep}"', text, count=1)
 
 
+# Which parameters give each body's inertia, for the message when MuJoCo refuses one.
+INERTIA_PARAMETERS = {
+    "vehicle": "vehicle.roll_inertia, vehicle.pitch_inertia, vehicle.yaw_inertia",
+    "pedestal": "pedestal.tilt_inertia, pedestal.pitch_inertia, pedestal.yaw_inertia",
+    "turret_platform": "turret.platform_inertia",
+    "rail_guide": "turret.rail_guide_inertia",
+}
+
+
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
-    with quiet_empty_prefix():
-        return spec.compile()
+    try:
+        with quiet_empty_prefix():
+            return spec.compile()
+    except ValueError as exc:
+        text = str(exc)
+        if "inertia must satisfy" not in text:
+            raise
+        # MuJoCo's two lines ("Error: inertia must satisfy A + B >= C ...", "Element name 'x', ...") as one
+        found = re.search(r"Element name '([^']*)'", text)
+        body = found.group(1) if found else "?"
+        named = INERTIA_PARAMETERS.get(body, f"the inertia of body {body!r}")
+        raise ValueError(
+            f"{named}: no rigid body has these principal inertias (each must be at most the sum of the other "
+            f"two, A + B >= C); body {body!r}"
+        ) from None
+
+
+def impossible_inertia(exc: BaseException) -> bool:
+    """Whether exc is compile_spec's refusal of a body's principal inertias."""
+    return isinstance(exc, ValueError) and "no rigid body has these principal inertias" in str(exc)
 
 
 @dataclass

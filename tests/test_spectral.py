@@ -153,23 +153,31 @@ def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
     objective = sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER)
     assert objective == pytest.approx(fit["objective"], rel=1e-9)  # round-off of the file's repr'd floats
     values = current_values(s, carried_masses(s))
-    assert outside_bounds(values) == [] and json.loads(figures.read_text())["parameters_outside_bounds"] == []
+    assert (
+        outside_bounds(s, carried_masses(s)) == []
+        and json.loads(figures.read_text())["parameters_outside_bounds"] == []
+    )
     for b in PARAMETERS:
         assert b.low <= fit["parameters"][b.key]["value"] <= b.high
         # the file holds the point found (the damping as c from the ratio and the carried mass)
         assert values[b.key] == pytest.approx(fit["parameters"][b.key]["value"], rel=1e-9), b.key
-    assert "parameters outside their bounds: none" in capsys.readouterr().out
+    assert "parameters outside their bounds (docs/sources.md §4): none" in capsys.readouterr().out
 
 
 def test_parameters_outside_their_bounds_are_listed(tmp_path, capsys):
     out = tmp_path / "c.json"
     assert main(["calibrate", "--set", "pedestal.com_height=1.0", "--summary-json", str(out)]) == 0
     assert json.loads(out.read_text())["parameters_outside_bounds"] == ["pedestal.com_height"]
-    assert "parameters outside their bounds: pedestal.com_height" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "outside their bounds (docs/sources.md §4): pedestal.com_height (1 m; bound 0.15-0.6)" in printed
     # a heavier pedestal also lowers its elements' damping ratio below its bound (zeta = c / sqrt(k m))
     assert main(["calibrate", "--set", "pedestal.mass=5000", "--summary-json", str(out), "--force"]) == 0
     assert json.loads(out.read_text())["parameters_outside_bounds"] == ["pedestal.mass", "pedestal.mount_damping_ratio"]
-    capsys.readouterr()
+    # each element is checked, not their mean (the stiff one's damping ratio stays above 1 %: 1.02 %)
+    uneven = "pedestal.mount_stiffness=[1e6, 1e6, 1e6, 6e6]"
+    assert main(["calibrate", "--set", uneven, "--summary-json", str(out), "--force"]) == 0
+    assert json.loads(out.read_text())["parameters_outside_bounds"] == ["pedestal.mount_stiffness"]
+    assert "pedestal.mount_stiffness (1e+06, 1e+06, 1e+06, 6e+06 N/m; bound 100000-5e+06)" in capsys.readouterr().out
     for bad, names in (
         (["--fit"], "--out"),
         (["--out", "x.toml"], "--fit"),
