@@ -84,24 +84,6 @@ def carried_masses(s) -> dict[str, float]:
     return {body: float(m.body_subtreemass[m.body(body).id]) for body in ("pedestal", "turret")}
 
 
-def current_values(s, carried: dict[str, float]) -> dict[str, float]:
-    """Each PARAMETERS key's value in scenario s (damping as its ratio; the inertia scale as 1 when the
-    platform's inertias are the scenario's)."""
-    flat = s.flat()
-    out = {}
-    for b in PARAMETERS:
-        body, name = b.key.split(".")
-        if name == "mount_damping_ratio":
-            k, c = flat[f"{body}.mount_stiffness"], flat[f"{body}.mount_damping"]
-            out[b.key] = float(np.mean(c) / np.sqrt(np.mean(k) * carried[body]))
-        elif name == "platform_inertia_scale":  # against the parameter set's estimate
-            out[b.key] = float(np.mean(np.divide(flat["turret.platform_inertia"], PLATFORM_INERTIA)))
-        else:
-            value = flat[b.key]
-            out[b.key] = float(np.mean(value)) if isinstance(value, list) else float(value)
-    return out
-
-
 def element_values(s, carried: dict[str, float]) -> dict[str, list[float]]:
     """Each PARAMETERS key's values in scenario s, one per element where the parameter has one (each
     element's damping ratio c_i / sqrt(k_i m)), else one."""
@@ -118,6 +100,11 @@ def element_values(s, carried: dict[str, float]) -> dict[str, list[float]]:
             value = flat[b.key]
             out[b.key] = [float(v) for v in value] if isinstance(value, list) else [float(value)]
     return out
+
+
+def current_values(s, carried: dict[str, float]) -> dict[str, float]:
+    """Each PARAMETERS key's value in scenario s, the mean over the elements where there are four."""
+    return {key: float(np.mean(values)) for key, values in element_values(s, carried).items()}
 
 
 def outside_bounds(s, carried: dict[str, float]) -> list[str]:
@@ -182,16 +169,14 @@ class Objective:
         self.carried = carried_masses(self.base)
 
     def __call__(self, x: np.ndarray) -> float:
-        from gyromj.model import impossible_inertia
+        from gyromj.errors import ImpossibleInertia
         from gyromj.scenario import load
         from gyromj.spectral import launcher_spectra
 
         s = load(self.scenario, [*self.given, *overrides(_to_values(x), self.base, self.carried)])
         try:
             sigma = launcher_spectra(s).sigma
-        except ValueError as exc:  # a body no rigid body can be (its principal inertias' triangle inequality)
-            if not impossible_inertia(exc):
-                raise
+        except ImpossibleInertia:  # a body no rigid body can be (its principal inertias' triangle inequality)
             return INFEASIBLE
         return float(sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER))
 

@@ -9,7 +9,6 @@ SIGINT / SIGTERM (every log closed). The module imports nothing heavy until a su
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -148,10 +147,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.set or args.duration is not None or args.seed is not None:
             source += "\n# command-line overrides\n" + "".join(f"# --set {o}\n" for o in _scenario_overrides(args))
         out = _check_file(args.out, "--out", args, (".mcap",)) if args.out is not None else default_log_path(s.name)
-        log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port)
-        if args.magnify is not None:  # else LogOptions' default, gyromj.foxscene.DEFAULT_MAGNIFICATION
-            log = dataclasses.replace(log, magnification=args.magnify)
-        log = dataclasses.replace(log, companions=args.companion_logs)
+        # --magnify unset: LogOptions' default, gyromj.foxscene.DEFAULT_MAGNIFICATION
+        magnify = {"magnification": args.magnify} if args.magnify is not None else {}
+        log = LogOptions(out, source, signal_every, tf_every, args.force, args.live, args.live_port,
+                         companions=args.companion_logs, **magnify)  # fmt: skip
     from gyromj.study import companion_logs, companions
 
     if args.companion_logs and not companions(s):

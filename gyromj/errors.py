@@ -5,6 +5,10 @@ class ConfigError(ValueError):
     """Bad input: the message names the field, the rule and the value received."""
 
 
+class ImpossibleInertia(ConfigError):
+    """A body's principal inertias break the triangle inequality: no rigid body has them."""
+
+
 class PhysicsError(RuntimeError):
     """The simulation diverged; the message names MuJoCo's warning and the simulated time."""
 

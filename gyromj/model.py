@@ -17,6 +17,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from gyromj.errors import ImpossibleInertia
 from gyromj.names import (
     CORNERS,
     EXCITATION_HELD,
@@ -348,15 +349,10 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
         found = re.search(r"Element name '([^']*)'", text)
         body = found.group(1) if found else "?"
         named = INERTIA_PARAMETERS.get(body, f"the inertia of body {body!r}")
-        raise ValueError(
+        raise ImpossibleInertia(
             f"{named}: no rigid body has these principal inertias (each must be at most the sum of the other "
             f"two, A + B >= C); body {body!r}"
         ) from None
-
-
-def impossible_inertia(exc: BaseException) -> bool:
-    """Whether exc is compile_spec's refusal of a body's principal inertias."""
-    return isinstance(exc, ValueError) and "no rigid body has these principal inertias" in str(exc)
 
 
 @dataclass

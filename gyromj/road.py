@@ -105,8 +105,8 @@ class RoadProfile:
     def heights_past_fade(self, s: list[float], side: list[float]) -> list[float] | None:
         """``height(s, side)`` for a few points in plain floats, bit for bit (the same operations in the
         same order as :meth:`sample`), where it is only the ISO profile's interpolation: an ``iso8608``
-        road past its fade-in. None elsewhere (use :meth:`height`). For the run loop: the road driver's
-        period costs 29 us this way against 66 us through numpy (timeit, one process, 2026-12-17)."""
+        road past its fade-in. None elsewhere (use :meth:`height`). For the run loop, where numpy's
+        per-call cost on four points outweighs the arithmetic (gyromj bench --breakdown: RoadDriver)."""
         road = self.road
         if road.profile != "iso8608" or not road.fade_in > 0:
             return None

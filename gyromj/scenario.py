@@ -322,14 +322,10 @@ def _describe(exc: ValidationError) -> str:
     context = err.get("ctx") or {}
     if err["type"] == "list_type":  # a scalar where the field holds a list
         rule = "must be a list ([a, b, ...])"
-    elif err["type"] in ("too_short", "too_long"):
-        low, high = context.get("min_length"), context.get("max_length")
-        count = (
-            f"{low} items"
-            if low is not None and low == high
-            else (f"at least {low} items" if err["type"] == "too_short" else f"at most {high} items")
-        )
-        rule = f"must have {count}"
+    elif err["type"] == "too_short":
+        rule = f"must have at least {context.get('min_length')} items"
+    elif err["type"] == "too_long":
+        rule = f"must have at most {context.get('max_length')} items"
     if err["type"] == "string_pattern_mismatch" and info is not None:
         rule = f"must be a {info.description}"
     why = f" ({info.description})" if err["type"] == "literal_error" and info is not None else ""

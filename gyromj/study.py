@@ -255,10 +255,11 @@ def run_study(
     from gyromj.simulate import loop
 
     s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
-    companion_paths = list(companion_logs(s, log).values())
+    companion_paths_by_label = companion_logs(s, log)
+    companion_paths = list(companion_paths_by_label.values())
     if log is not None:  # every output checked before any work
         check_output_path(Path(log.path), log.force)
-        for label, path in companion_logs(s, log).items():
+        for label, path in companion_paths_by_label.items():
             check_output_path(path, log.force, flag=f"the {label} companion's log (--companion-logs)")
     existing = {p for p in companion_paths if p.exists()}
 

@@ -6,16 +6,11 @@ import mujoco
 import numpy as np
 
 import gyromj
+from gyromj.accuracy import FRICTIONLESS as ACCURACY_FRICTIONLESS
 from gyromj.model import build, build_spec
 
-FRICTIONLESS = [
-    "platform.bearing_friction=0",
-    "platform.bearing_damping=0",
-    "gyro1.gimbal_friction=0",
-    "gyro1.gimbal_damping=0",
-    "gyro2.gimbal_friction=0",
-    "gyro2.gimbal_damping=0",
-]
+# the gyro platform's friction and damping off (gyromj.accuracy's, which the study uses)
+FRICTIONLESS = list(ACCURACY_FRICTIONLESS)
 
 
 def scenario(*overrides: str, name: str = "rest") -> gyromj.Scenario:

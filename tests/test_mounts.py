@@ -6,11 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from gyromj.accuracy import zero_crossing_frequency
-from gyromj.model import build
+from gyromj.accuracy import energy_drift, zero_crossing_frequency
 from gyromj.names import MISSILES
 
-from helpers import FRICTIONLESS, dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
+from helpers import dof, element_stiffness, scenario, scene_with_only, weightless_mount_model
 
 G = 9.81
 
@@ -108,39 +107,9 @@ def test_pedestal_heave_free_vibration_has_the_closed_form_period():
 
 def test_free_vibration_conserves_energy():
     # Damping, friction and actuation off, rotors still, vehicle at rest, missiles held rigidly (their
-    # latch is a soft, dissipative constraint); energy measured from the static equilibrium.
-    s = scenario(
-        *FRICTIONLESS,
-        "vehicle.suspension_damping=0",
-        "pedestal.mount_damping=[0, 0, 0, 0]",
-        "turret.mount_damping=[0, 0, 0, 0]",
-        "gyro1.spin_rate=1e-12",
-        "gyro2.spin_rate=1e-12",
-    )
-    scene = build(s, lock=[f"{name}_rail" for name in MISSILES])
-    m = scene.model
-    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
-    d = scene.make_data()
-    d.qvel[:] = 0
-    mujoco.mj_forward(m, d)
-    rest_energy = d.energy.sum()
-    for joint, offset in (
-        ("pedestal_z", 1e-3),
-        ("pedestal_pitch", 1e-3),
-        ("pedestal_tilt", 1e-3),
-        ("turret_z", 1e-3),
-        ("turret_pitch", 1e-3),
-        ("turret_tilt", 1e-3),
-    ):
-        d.qpos[m.joint(joint).qposadr[0]] += offset
-    mujoco.mj_forward(m, d)
-    e0 = d.energy.sum()
-    energy = np.empty(200)
-    per_10ms = int(round(0.01 / m.opt.timestep))
-    for i in range(200):  # 2 s
-        mujoco.mj_step(m, d, nstep=per_10ms)
-        energy[i] = d.energy.sum()
-    # RK4 conserves the energy of this undamped vibration to 1.3e-8 of it over 2 s at 1/6 ms (measured; 1.6e-9
-    # at 1e-4 s, in the ratio of RK4's h^4); 1e-7 is 8x.
+    # latch is a soft, dissipative constraint); energy measured from the static equilibrium, the launcher
+    # displaced by 1 mm / 1 mrad in each of its six mount DOFs (gyromj.accuracy.energy_drift, sampled
+    # every 1 ms over 2 s). RK4 conserves the energy of this undamped vibration to 1.3e-8 of it at 1/6 ms
+    # (measured; 1.6e-9 at 1e-4 s, in the ratio of RK4's h^4); 1e-7 is 8x.
     # Round-off of the total (1.6e5 J) is 3e-12 of the vibration's 11.7 J: far below.
-    assert np.abs(energy - e0).max() / (e0 - rest_energy) < 1e-7
+    assert energy_drift(scenario().sim.timestep) < 1e-7
