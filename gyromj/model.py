@@ -536,6 +536,8 @@ def static_equilibrium(
     eps = 1e-6
     for _ in range(iterations):
         r = residual()
+        if not r.any():  # balanced to the last bit: a Jacobian by differences could then be singular
+            break
         jac = np.zeros((len(dofs), len(dofs)))
         for k, adr in enumerate(qadr):
             data.qpos[adr] += eps

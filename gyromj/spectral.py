@@ -20,16 +20,17 @@ counted gone from its release; its thrust and blast are left out).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 from scipy import signal
 
 from gyromj.controllers.linearize import centred, default_joints, frictionless_copy, linearize
-from gyromj.model import build, sensor_slice
+from gyromj.model import Scene, build, sensor_slice
 from gyromj.names import CORNERS, GYRO_GIMBALS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import coherence, iso8608_psd
 from gyromj.salvo import depart
@@ -59,13 +60,22 @@ class LauncherModel:
         left = self.C @ modes
         right = np.linalg.solve(modes, self.B)
         s = 2j * np.pi * np.asarray(frequency_hz)[:, None] - eigenvalues[None, :]
-        return np.einsum("om,fm,mi->foi", left, 1.0 / s, right) + self.D[None]
+        # sum over the modes m of left[o, m] right[m, i] / s[f, m], as one batched product (einsum's
+        # three-operand contraction took a third of the whole estimate)
+        return (left[None, :, :] / s[:, None, :]) @ right + self.D[None]
 
 
-def launcher_model(s: Scenario, aboard: int | None = None) -> LauncherModel:
+def launcher_scene(s: Scenario) -> Scene:
+    """The scene the launcher's linear models are taken from: the gyro platform's joints locked."""
+    return build(s, lock=GYRO_PLATFORM)
+
+
+def launcher_model(s: Scenario, aboard: int | None = None, scene: Scene | None = None) -> LauncherModel:
     """The launcher's linear model with ``aboard`` missiles on their rails (default: all the scene has),
-    the others gone (gyromj.salvo.depart), at the static equilibrium."""
-    scene = build(s, lock=GYRO_PLATFORM)
+    the others gone (gyromj.salvo.depart), at the static equilibrium. ``scene``: launcher_scene(s), when
+    the caller has it (it is left unchanged: the departures change a copy of its model)."""
+    scene = launcher_scene(s) if scene is None else scene
+    scene = replace(scene, model=copy.copy(scene.model))
     m, d = scene.model, scene.make_data()
     missiles = [f"missile_{k}" for k in s.missiles.launch_order]
     aboard = len(missiles) if aboard is None else aboard
@@ -198,15 +208,16 @@ def launcher_spectra(s: Scenario, road: str = "expected") -> LauncherSpectra:
     dn = 1.0 / s.road.length
     weights = aboard_weights(s)
     psd = np.zeros((len(f), len(KEYS)))
+    scene = launcher_scene(s)  # compiled once: each count of missiles aboard departs on a copy
     for aboard, weight in weights.items():
-        model = launcher_model(s, aboard)
+        model = launcher_model(s, aboard, scene)
         h = model.response(f)
         if road == "realized":  # each line's variance |Y_k|^2 / 2, spread over its df
             lines = np.einsum("foi,fi->fo", h, realized_lines(s, model, n))
             psd += weight * np.abs(lines) ** 2 / 2 / (dn * s.vehicle.speed)
             continue
         spectrum = cross_spectrum(s, model, n)
-        out = np.einsum("foi,fij,foj->fo", h, spectrum, h.conj()).real
+        out = np.einsum("foj,foj->fo", h @ spectrum, h.conj()).real  # diag(H S H*)
         # per unit track PSD Gd(n) [m^3] -> per Hz: Gd(n) dn = S(f) df with df = V dn
         psd += weight * out * (power / dn / s.vehicle.speed)[:, None]
     psd *= measurement(s, f)[:, None]
