@@ -6,11 +6,15 @@ it took (about a second: the figure a calibration can afford to evaluate many ti
 writes them; ``--figure F.png`` draws the four acceleration PSDs with their dominant frequencies.
 
 ``--fit --out FILE.toml`` calibrates the launcher's unpublished parameters (:data:`PARAMETERS`: masses,
-inertias, centre-of-mass heights, element positions, stiffness and damping of each body's elements),
-each inside the plausibility bound argued in docs/sources.md §4, by differential evolution
-(``scipy.optimize.differential_evolution``) on the spectral model: the sum of the squared log ratios of
-the four figures to the paper's. It writes the scenario with the parameters it found (``gyromj run
-FILE.toml`` runs it) and reports each parameter against its bound. Damping is searched as the damping
+inertias, centre-of-mass heights, element positions, stiffness and damping of each body's elements, and
+the vehicle's roll inertia, unsprung masses, suspension damping and tyres), each inside the plausibility
+bound argued in docs/sources.md §4, by differential evolution (``scipy.optimize.differential_evolution``)
+on the spectral model, its best point polished by L-BFGS-B. The objective is the sum of the squared log
+ratios of the four figures to the paper's, plus ``--prior-weight`` times the squared distance from the
+scenario's own values (each parameter's move a fraction of its bound's range): of the many points that
+reach four figures, the one nearest the first estimates. It writes the scenario with the parameters it
+found (``gyromj run FILE.toml`` runs it), reports each parameter against its bound and, for each bound the
+point meets, what relaxing it alone would give (whether it binds). Damping is searched as the damping
 ratio of each body's heave on its elements, zeta = c / sqrt(k m) per element (m the mass it carries).
 """
 
@@ -26,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from gyromj.parameters import Turret
 from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
 LABELS = {
@@ -49,8 +52,9 @@ class Bound:
     log: bool = False
 
 
-# The turret platform's principal inertias of the parameter set, which platform_inertia_scale multiplies.
-PLATFORM_INERTIA = tuple(Turret().platform_inertia)
+# The turret platform's principal inertias as first estimated (docs/sources.md §4), which
+# platform_inertia_scale multiplies: its bound is 0.5-2 times these, whatever the parameter set holds.
+PLATFORM_INERTIA = (60.0, 70.0, 95.0)
 # The bounds' arguments are in docs/sources.md §4 ("Calibration bounds").
 PARAMETERS = (
     Bound("pedestal.mass", 250.0, 800.0, log=True),
@@ -70,6 +74,11 @@ PARAMETERS = (
     Bound("turret.mount_half_width", 0.2, 0.6),
     Bound("turret.mount_stiffness", 1e5, 5e6, log=True),
     Bound("turret.mount_damping_ratio", 0.01, 0.2, log=True),
+    Bound("vehicle.roll_inertia", 3000.0, 9000.0, log=True),
+    Bound("vehicle.unsprung_mass", 200.0, 450.0, log=True),
+    Bound("vehicle.suspension_damping", 1e4, 3e4, log=True),
+    Bound("vehicle.tyre_stiffness", 5e5, 1.5e6, log=True),
+    Bound("vehicle.tyre_damping", 0.0, 2000.0),
 )
 
 
@@ -150,7 +159,24 @@ def overrides(values: dict[str, float], base, carried: dict[str, float]) -> list
 
 
 def _to_values(x: np.ndarray) -> dict[str, float]:
-    return {b.key: float(math.exp(v) if b.log else v) for b, v in zip(PARAMETERS, x)}
+    def value(b: Bound, v: float) -> float:
+        v = float(math.exp(v) if b.log else v)
+        for end in (b.low, b.high):  # exp(log(end)) may miss the end by a unit in the last place
+            if abs(v - end) <= 1e-12 * abs(end):
+                return end
+        return v
+
+    return {b.key: value(b, v) for b, v in zip(PARAMETERS, x)}
+
+
+def _to_search(values: dict[str, float]) -> np.ndarray:
+    """The search's coordinates of PARAMETERS values, each clipped into its bound."""
+    return np.array([(math.log if b.log else float)(min(max(values[b.key], b.low), b.high)) for b in PARAMETERS])
+
+
+def search_bounds() -> list[tuple[float, float]]:
+    """Each parameter's bound in the search's own scale (log where the parameter is searched in log)."""
+    return [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in PARAMETERS]
 
 
 # The objective of a point MuJoCo refuses to compile: far above any reachable one (four log ratios of 10x
@@ -158,40 +184,136 @@ def _to_values(x: np.ndarray) -> dict[str, float]:
 INFEASIBLE = 100.0
 
 
-class Objective:
-    """sum over the four figures of log^2(spectral / paper), for a point of the search (picklable)."""
+def mismatch(sigma: dict[str, float] | None) -> float:
+    """sum over the four figures of log^2(spectral / paper); INFEASIBLE where there is no point."""
+    return INFEASIBLE if sigma is None else float(sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER))
 
-    def __init__(self, scenario: str, overrides_given: list[str]):
+
+class Objective:
+    """The calibration's objective at a point of the search (picklable): the figures' mismatch plus
+    ``prior_weight`` times the squared distance from the scenario's own values, each parameter's move
+    measured as a fraction of its bound's range (in the search's scale). Four figures cannot fix 22
+    parameters; the distance picks, of the points that reach the figures, the one that changes the
+    first estimates least."""
+
+    def __init__(self, scenario: str, overrides_given: list[str], prior_weight: float = 0.0):
         from gyromj.scenario import load
 
-        self.scenario, self.given = scenario, overrides_given
+        self.scenario, self.given, self.prior_weight = scenario, overrides_given, prior_weight
         self.base = load(scenario, overrides_given)
         self.carried = carried_masses(self.base)
+        self.prior = _to_search(current_values(self.base, self.carried))
+        self.span = np.array([high - low for low, high in search_bounds()])
 
-    def __call__(self, x: np.ndarray) -> float:
+    def sigma(self, x: np.ndarray) -> dict[str, float] | None:
+        """The four spectral figures at point x [rad/s^2]; None where no rigid body has its inertias."""
         from gyromj.errors import ImpossibleInertia
         from gyromj.scenario import load
         from gyromj.spectral import launcher_spectra
 
         s = load(self.scenario, [*self.given, *overrides(_to_values(x), self.base, self.carried)])
         try:
-            sigma = launcher_spectra(s).sigma
+            return dict(launcher_spectra(s).sigma)
         except ImpossibleInertia:  # a body no rigid body can be (its principal inertias' triangle inequality)
-            return INFEASIBLE
-        return float(sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER))
+            return None
+
+    def distance(self, x: np.ndarray) -> float:
+        """The squared distance from the scenario's values, in fractions of each bound's range."""
+        return float(np.sum(((np.asarray(x) - self.prior) / self.span) ** 2))
+
+    def of(self, x: np.ndarray, sigma: dict[str, float] | None) -> float:
+        return mismatch(sigma) + self.prior_weight * self.distance(x)
+
+    def __call__(self, x: np.ndarray) -> float:
+        return self.of(x, self.sigma(x))
 
 
-def fit(scenario: str, given: list[str], generations: int, popsize: int, workers: int, seed: int):
-    """The calibration: (values found, objective, evaluations)."""
-    from scipy.optimize import differential_evolution
+def fit(scenario: str, given: list[str], generations: int, popsize: int, workers: int, seed: int,
+        prior_weight: float = 0.0, polish: bool = True):  # fmt: skip
+    """The calibration: (values found, objective, evaluations, the objective function). The search starts
+    from a population that holds the scenario's own values (clipped into their bounds); with ``polish``
+    a bounded quasi-Newton search (L-BFGS-B, its gradient by forward differences evaluated in parallel)
+    descends from its best and from the scenario's values, and the better end is kept, so that a bound
+    that binds is met, not approached."""
+    from concurrent.futures import ProcessPoolExecutor
 
-    objective = Objective(scenario, given)
-    bounds = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in PARAMETERS]
+    from scipy.optimize import differential_evolution, minimize
+
+    objective = Objective(scenario, given, prior_weight)
+    bounds = np.array(search_bounds())
     result = differential_evolution(
         objective, bounds, maxiter=generations, popsize=popsize, seed=seed, workers=workers,
-        updating="deferred" if workers > 1 else "immediate", polish=False, tol=1e-8,
+        updating="deferred" if workers > 1 else "immediate", polish=False, tol=1e-8, x0=objective.prior,
     )  # fmt: skip
-    return _to_values(result.x), float(result.fun), int(result.nfev), objective
+    x, cost, evaluations = result.x, float(result.fun), int(result.nfev)
+    if polish:
+        with ProcessPoolExecutor(workers) as pool:
+
+            def with_gradient(x0: np.ndarray) -> tuple[float, np.ndarray]:
+                # forward differences, a step of POLISH_STEP of each bound's range (inward at the upper
+                # bound), the point and its n neighbours evaluated in parallel
+                steps = POLISH_STEP * objective.span * np.where(x0 + POLISH_STEP * objective.span > bounds[:, 1], -1, 1)
+                points = [x0, *(x0 + np.eye(len(x0))[i] * steps[i] for i in range(len(x0)))]
+                values = list(pool.map(objective, points))
+                return values[0], (np.array(values[1:]) - values[0]) / steps
+
+            # from the search's best and from the scenario's own values: a 22-parameter search of a few
+            # generations may end in another basin than the one the first estimates lie in
+            for start in (result.x, objective.prior):
+                found = minimize(with_gradient, start, jac=True, method="L-BFGS-B", bounds=bounds,
+                                 options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
+                evaluations += int(found.nfev) * (len(x) + 1)
+                if found.fun < cost:
+                    x, cost = found.x, float(found.fun)
+    return _to_values(x), cost, evaluations, objective
+
+
+# The polish's finite-difference step, a fraction of each bound's range in the search's scale: far above
+# the spectral model's round-off (its static equilibrium converges to 1e-9), far below the figures' scale.
+POLISH_STEP = 1e-4
+# The polish's budget of L-BFGS-B iterations (measured from the bundled values: the objective within 0.2 % of
+# its end after 30, still creeping by 1e-4 an iteration after 40).
+POLISH_ITERATIONS = 100
+
+
+# The distance's weight: a parameter moved by its bound's whole range costs as much as one figure 3 % off
+# (log^2 1.032 = 0.001), so the fit reaches the figures first and then stays near the first estimates.
+# (Measured: at 0.01 the fit left the tilts 1.136 and 0.877 of the paper's, to stay 2.2 ranges² nearer.)
+PRIOR_WEIGHT = 1e-3
+
+# How far past a bound the binding analysis looks: a tenth of the bound's range, in the search's scale.
+RELAX = 0.1
+
+
+def binding(objective: Objective, values: dict[str, float], at_bound: dict[str, str | None]) -> dict[str, dict]:
+    """For each parameter the fit left at a bound: the objective and the four figures (ratios to the
+    paper's) with that one parameter moved RELAX of its range past the bound, the others held. An
+    objective that falls there means the bound binds: the paper's figures lie beyond it. A bound of 0 on
+    a quantity that cannot be negative is a physical limit, not looked past (its entries None)."""
+    x = _to_search(values)
+    base = objective(x)
+    out = {}
+    for i, b in enumerate(PARAMETERS):
+        side = at_bound.get(b.key)
+        if side is None:
+            continue
+        low, high = search_bounds()[i]
+        moved = x.copy()
+        moved[i] = (low - RELAX * (high - low)) if side == "low" else (high + RELAX * (high - low))
+        if not b.log and b.low >= 0 and moved[i] < 0:  # a quantity that cannot be negative: not looked past
+            out[b.key] = {"side": side, "relaxed_value": None, "objective": None, "objective_change": None,
+                          "ratios": None}  # fmt: skip
+            continue
+        sigma = objective.sigma(moved)
+        cost = objective.of(moved, sigma)
+        out[b.key] = {
+            "side": side,
+            "relaxed_value": float(math.exp(moved[i]) if b.log else moved[i]),
+            "objective": cost,
+            "objective_change": cost - base,
+            "ratios": None if sigma is None else {k: sigma[k] / PAPER[k] for k in PAPER},
+        }
+    return out
 
 
 def summary(spectra, seconds: float, outside: list[str]) -> dict:
@@ -287,6 +409,25 @@ def parameter_table(values: dict[str, float]) -> tuple[list[str], dict[str, dict
     return lines, table
 
 
+def binding_lines(binds: dict[str, dict], cost: float) -> str:
+    """binding()'s findings as printed lines."""
+    if not binds:
+        return "  no parameter is at a bound: no bound binds the fit"
+    lines = [f"  the bounds the fit met, each relaxed by {RELAX:.0%} of its range alone (objective {cost:.4g} "
+             "at the fit):"]  # fmt: skip
+    for key, b in binds.items():
+        if b["relaxed_value"] is None:
+            lines.append(
+                f"    {key} {b['side']}: at {BOUNDS[key].low:g} {unit(key)}, which it cannot go below: a physical limit"
+            )
+            continue
+        ratios = "" if b["ratios"] is None else ", ratios " + " ".join(f"{r:.3f}" for r in b["ratios"].values())
+        verdict = "binds" if b["objective_change"] < 0 else "does not bind"
+        lines.append(f"    {key} {b['side']} -> {b['relaxed_value']:.4g} {unit(key)}: objective "
+                     f"{b['objective']:.4g} ({b['objective_change']:+.3g}), {verdict}{ratios}")  # fmt: skip
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     from gyromj.cli import Parser
     from gyromj.outputs import check_distinct, check_file, replacing, write_text
@@ -305,6 +446,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2, help="with --fit: local processes (default 2)")
     parser.add_argument("--seed", type=int, default=0, help="with --fit: the search's seed")
     parser.add_argument(
+        "--polish", action=argparse.BooleanOptionalAction, default=True,
+        help="with --fit: polish the best point by a bounded quasi-Newton search, L-BFGS-B (default on)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--prior-weight", type=float, default=PRIOR_WEIGHT, metavar="W",
+        help=f"with --fit: weight of the distance from the scenario's values (default {PRIOR_WEIGHT:g}; 0: none)",
+    )  # fmt: skip
+    parser.add_argument(
         "--force", action="store_true", help="replace existing outputs (once the new ones are complete)"
     )
     args = parser.parse_args(argv)
@@ -316,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
                              ("--workers", args.workers, 1), ("--seed", args.seed, 0)):  # fmt: skip
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if not (math.isfinite(args.prior_weight) and args.prior_weight >= 0):
+        raise ValueError(f"--prior-weight must be a finite number >= 0, got {args.prior_weight:g}")
     summary_path = check_file(args.summary_json, "--summary-json", args.force) if args.summary_json else None
     figure_path = check_file(args.figure, "--figure", args.force, (".png",)) if args.figure else None
     out_path = check_file(args.out, "--out", args.force, (".toml",)) if args.out else None
@@ -326,24 +477,40 @@ def main(argv: list[str] | None = None) -> int:
     if args.fit:
         start = time.perf_counter()
         values, cost, evaluations, objective = fit(
-            args.scenario, args.set, args.generations, args.popsize, args.workers, args.seed
+            args.scenario,
+            args.set,
+            args.generations,
+            args.popsize,
+            args.workers,
+            args.seed,
+            args.prior_weight,
+            args.polish,
         )
         found = overrides(values, objective.base, objective.carried)
         command = " ".join(["gyromj", "calibrate", *(argv if argv is not None else sys.argv[2:])])
         header = (
             f"{s.name}, calibrated by `{command}`\n({args.generations} generation(s), population "
-            f"{args.popsize} per parameter, seed {args.seed}):\n"
+            f"{args.popsize} per parameter, seed {args.seed}, prior weight {args.prior_weight:g}"
+            f"{', polished' if args.polish else ''}):\n"
             f"{evaluations} evaluations of the spectral model, objective {cost:.4g}, in "
             f"{time.perf_counter() - start:.0f} s; bounds in docs/sources.md §4"
         )
         text = scenario_toml(args.scenario, [*args.set, *found], header, out_path.stem)
-        print(f"calibrated in {time.perf_counter() - start:.0f} s: {evaluations} evaluations, objective {cost:.4g}")
+        distance = objective.distance(_to_search(values))
+        print(f"calibrated in {time.perf_counter() - start:.0f} s: {evaluations} evaluations, objective {cost:.4g} "
+              f"(the figures' mismatch {cost - args.prior_weight * distance:.4g}, squared distance from the "
+              f"scenario's values {distance:.4g} x weight {args.prior_weight:g})")  # fmt: skip
         lines, table = parameter_table(values)
         print("\n".join(lines))
+        binds = binding(objective, values, {k: v["at_bound"] for k, v in table.items()})
+        print(binding_lines(binds, cost))
         write_text(out_path, text, args.force)
         print(f"  scenario written to {out_path} (run it with: gyromj run {out_path})")
         s = load(str(out_path))
-        extra = {"fit": {"parameters": table, "objective": cost, "evaluations": evaluations, "scenario": str(out_path)}}
+        extra = {"fit": {"parameters": table, "objective": cost, "evaluations": evaluations,
+                         "mismatch": cost - args.prior_weight * distance,
+                         "prior_weight": args.prior_weight, "prior_distance": distance,
+                         "scenario": str(out_path), "binding": binds}}  # fmt: skip
     start = time.perf_counter()
     spectra = launcher_spectra(s)
     seconds = time.perf_counter() - start

@@ -68,18 +68,43 @@ class Vehicle(Section):
     speed: float = q(0.0, "m/s", "V_p; scenario setting (sources.md §6: 5-15 m/s cross-country)", ge=0)
     sprung_mass: float = q(10000.0, "kg", "D: half-car of sources.md §6", gt=0)
     pitch_inertia: float = q(2.0e4, "kg m^2", "D: half-car of sources.md §6", gt=0)
-    roll_inertia: float = q(6.0e3, "kg m^2", "estimate: 10 t box 2.4 m wide, 1.5 m high", gt=0)
+    roll_inertia: float = q(
+        4580.0,
+        "kg m^2",
+        "calibrated within 3000-9000 kg m^2 (sources.md §4), first 6000",
+        gt=0,
+    )
     yaw_inertia: float = q(2.2e4, "kg m^2", "estimate: slightly above the pitch inertia", gt=0)
     wheelbase: float = q(4.0, "m", "D: half-car of sources.md §6", gt=0)
     track: float = q(2.0, "m", "estimate: 2.5 m wide military truck", gt=0)
     cg_height: float = q(1.3, "m", "estimate: sprung-mass centre above the road at rest", gt=0)
     wheel_radius: float = q(0.55, "m", "estimate: 1.1 m military truck tyre", gt=0)
-    unsprung_mass: float = q(300.0, "kg", "D: 600 kg per axle, sources.md §6", gt=0)
+    unsprung_mass: float = q(
+        422.0,
+        "kg",
+        "per corner; calibrated within 200-450 kg (sources.md §4), first 300",
+        gt=0,
+    )
     unsprung_inertia: list[Positive] = qv([35.0, 45.0, 35.0], "kg m^2", "estimate: wheel and hub, principal")
     suspension_stiffness: float = q(2.0e5, "N/m", "D: 4e5 N/m per axle, sources.md §6", gt=0)
-    suspension_damping: float = q(2.0e4, "N s/m", "D: 4e4 N s/m per axle, sources.md §6", ge=0)
-    tyre_stiffness: float = q(1.0e6, "N/m", "D: 2e6 N/m per axle, sources.md §6", gt=0)
-    tyre_damping: float = q(0.0, "N s/m", "D: the half-car of sources.md §6 has none", ge=0)
+    suspension_damping: float = q(
+        1.47e4,
+        "N s/m",
+        "per corner; calibrated within 1e4-3e4 N s/m (sources.md §4), first 2e4",
+        ge=0,
+    )
+    tyre_stiffness: float = q(
+        1.33e6,
+        "N/m",
+        "per wheel; calibrated within 5e5-1.5e6 N/m (sources.md §4), first 1e6",
+        gt=0,
+    )
+    tyre_damping: float = q(
+        0.0,
+        "N s/m",
+        "per wheel; calibrated within 0-2000 N s/m (sources.md §4): the fit's 1e-8, none",
+        ge=0,
+    )
     pedestal_position: list[float] = qv(
         [-1.2, 0.0, 0.7], "m", "estimate: the pedestal's mount plane on the rear deck, vehicle frame"
     )
@@ -139,31 +164,56 @@ class Pedestal(Section):
     (+-mount_half_length, +-mount_half_width) from the pedestal's centre of mass S_w.
     """
 
-    mass: float = q(400.0, "kg", "D: m_w, box estimate (sources.md §4)", gt=0)
-    tilt_inertia: float = q(40.0, "kg m^2", "D: I_wx, about x (sources.md §4)", gt=0)
-    pitch_inertia: float = q(55.0, "kg m^2", "D: I_wz, about the lateral axis (sources.md §4)", gt=0)
+    mass: float = q(
+        388.0,
+        "kg",
+        "m_w; calibrated within 250-800 kg (sources.md §4), first 400",
+        gt=0,
+    )
+    tilt_inertia: float = q(
+        40.8,
+        "kg m^2",
+        "I_wx, about x; calibrated within 20-150 kg m^2 (sources.md §4), first 40",
+        gt=0,
+    )
+    pitch_inertia: float = q(
+        55.1,
+        "kg m^2",
+        "I_wz, about the lateral axis; calibrated within 25-180 kg m^2 (sources.md §4), first 55",
+        gt=0,
+    )
     yaw_inertia: float = q(60.0, "kg m^2", "estimate: about the vertical axis (not a DOF)", gt=0)
-    mount_half_length: float = q(0.6, "m", "D: a of sources.md §4", gt=0)
-    mount_half_width: float = q(
-        0.67,
+    mount_half_length: float = q(
+        0.615,
         "m",
-        "calibrated: b, set with k and c against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 0.5",
+        "a; calibrated within 0.4-0.8 m (sources.md §4), first 0.6",
+        gt=0,
+    )
+    mount_half_width: float = q(
+        0.72,
+        "m",
+        "b; calibrated within 0.35-0.75 m (sources.md §4), first 0.5",
         gt=0,
     )
     mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
-        [2.19e6] * 4,
+        [2.6e6] * 4,
         "N/m",
-        "calibrated: k_w11..k_w14 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 1.5e5",
+        "k_w11..k_w14; calibrated within 1e5-5e6 N/m (sources.md §4), first 1.5e5",
         n=4,
     )
     mount_damping: list[NonNegative] = qv(
-        [820.0] * 4,
+        [851.0] * 4,
         "N s/m",
-        "calibrated: c_w11..c_w14 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 600",
+        "c_w11..c_w14, zeta = c/sqrt(k m) = 0.016; calibrated within zeta 0.01-0.2 (sources.md §4), first 600",
         n=4,
     )
-    com_height: float = q(0.35, "m", "estimate: S_w above the elements' upper ends", gt=0)
+    com_height: float = q(
+        0.197,
+        "m",
+        "S_w above the elements' upper ends; calibrated within 0.15-0.6 m (sources.md §4), first 0.35",
+        gt=0,
+    )
     size: list[float] = qv([1.4, 1.2, 0.7], "m", "estimate: visual box (length, width, height)")
     turret_mount_height: float = q(0.4, "m", "estimate: upper deck (turret elements' lower ends) above S_w", gt=0)
     tgp_position: list[float] = qv(
@@ -185,37 +235,64 @@ class Turret(Section):
 
     azimuth: float = q(0.0, "rad", "psi_pv, scenario setting (fixed after target lock, paper §1)")
     elevation: float = q(0.5, "rad", "theta_pv, scenario setting (fixed after target lock, paper §1)", ge=0, le=1.4)
-    platform_mass: float = q(350.0, "kg", "estimate: m_pl, with m_pr it gives m_v = 600 kg (sources.md §4)", gt=0)
+    platform_mass: float = q(
+        315.0,
+        "kg",
+        "m_pl; calibrated within 200-500 kg (sources.md §4), first 350",
+        gt=0,
+    )
     platform_inertia: list[Positive] = qv(
-        [60.0, 70.0, 95.0], "kg m^2", "estimate: principal I_pl about x', y', z' (sums to I_vx ~ 120)"
+        [49.9, 58.2, 79.0],
+        "kg m^2",
+        "principal I_pl about x', y', z'; calibrated within 0.5-2 x the first (60, 70, 95) (sources.md §4)",
     )
     platform_radius: float = q(0.7, "m", "estimate: visual disc", gt=0)
-    platform_com_height: float = q(0.15, "m", "estimate: platform CoM above the turret elements' upper ends", gt=0)
-    rail_pivot_height: float = q(0.45, "m", "estimate: elevation trunnion above the platform CoM", gt=0)
-    rail_guide_mass: float = q(250.0, "kg", "estimate: m_pr", gt=0)
+    platform_com_height: float = q(
+        0.389,
+        "m",
+        "platform CoM above the turret elements' upper ends; calibrated within 0.05-0.4 m (sources.md §4), first 0.15",
+        gt=0,
+    )
+    rail_pivot_height: float = q(
+        0.262,
+        "m",
+        "elevation trunnion above the platform CoM; calibrated within 0.2-0.8 m (sources.md §4), first 0.45",
+        gt=0,
+    )
+    rail_guide_mass: float = q(
+        267.0,
+        "kg",
+        "m_pr; calibrated within 150-400 kg (sources.md §4), first 250",
+        gt=0,
+    )
     rail_guide_inertia: list[Positive] = qv(
         [35.0, 55.0, 55.0], "kg m^2", "estimate: principal I_pr about the rail axes (x along the rails)"
     )
     rail_guide_com: list[float] = qv([0.15, 0.0, 0.0], "m", "estimate: CoM of the rails from the trunnion, rail frame")
     rail_guide_size: list[float] = qv([1.7, 0.75, 0.5], "m", "estimate: visual box around the four rails")
-    mount_half_length: float = q(0.5, "m", "D: a of sources.md §4", gt=0)
-    mount_half_width: float = q(
-        0.37,
+    mount_half_length: float = q(
+        0.375,
         "m",
-        "calibrated: b, set with k and c against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 0.45",
+        "a; calibrated within 0.3-0.7 m (sources.md §4), first 0.5",
+        gt=0,
+    )
+    mount_half_width: float = q(
+        0.275,
+        "m",
+        "b; calibrated within 0.2-0.6 m (sources.md §4), first 0.45",
         gt=0,
     )
     mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
-        [1.25e6] * 4,
+        [1.5e6] * 4,
         "N/m",
-        "calibrated: k_w21..k_w24 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 1e6",
+        "k_w21..k_w24; calibrated within 1e5-5e6 N/m (sources.md §4), first 1e6",
         n=4,
     )
     mount_damping: list[NonNegative] = qv(
-        [406.0] * 4,
+        [321.0] * 4,
         "N s/m",
-        "calibrated: c_w21..c_w24 against the paper's Figs. 6-7 (docs/design.md); sources.md §4: 2500",
+        "c_w21..c_w24, zeta = c/sqrt(k m) = 0.0105; calibrated within zeta 0.01-0.2 (sources.md §4), first 2500",
         n=4,
     )
     tgp_position: list[float] = qv(

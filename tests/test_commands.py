@@ -95,9 +95,12 @@ def test_export_mjcf_writes_a_file_mujoco_loads_as_the_same_model(name, tmp_path
         assert other.shape == value.shape, field
         value, other = value.astype(float), other.astype(float)
         # MuJoCo's XML writer prints 6 significant digits: each number agrees to half a unit of the sixth,
-        # 5e-6 of its size (measured 3.3e-6 at worst, in key_qpos)
+        # 5e-6 of its size (measured 3.3e-6 at worst, in key_qpos). dof_M0, the composite inertia at qpos0,
+        # is compiled from many printed numbers (masses, inertias, positions) and sums their rounding:
+        # measured 5.8e-6 on battlefield; 2e-5 allows a few terms' half units.
         scale = np.maximum(np.abs(value), 1e-3 if field.startswith(("key_", "qpos0")) else 1.0)
-        assert np.all(np.abs(other - value) <= 5e-6 * scale + 1e-9), field
+        rounding = 2e-5 if field == "dof_M0" else 5e-6
+        assert np.all(np.abs(other - value) <= rounding * scale + 1e-9), field
         compared += 1
     assert compared > 100  # every numeric field of MjModel, not a few
     assert (loaded.opt.timestep, loaded.opt.integrator) == (built.opt.timestep, built.opt.integrator)

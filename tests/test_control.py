@@ -219,9 +219,13 @@ def test_feedforward_torques_match_the_closed_forms_at_the_start_of_a_cone():
     mujoco.mj_fullM(m, controller.ff_data, inertia)
     yaw = m.joint("platform_yaw").dofadr[0]
     assert u["gyro1_outer"] == pytest.approx(-h * a * w, rel=1e-2)  # 0.4 % measured: the frames' coupling
-    # the motors' closed forms hold to the frames' coupling, ~6e-11 N m (the inner torquer's whole command):
-    # measured 1.5e-10 (yaw) and 7.5e-9 (pitch, the smaller torque) relative; 7x margin each
+    # the yaw motor's closed form holds to the frames' coupling: measured 1.5e-10 relative; 7x margin
     assert u["platform_yaw"] == pytest.approx(-inertia[yaw, yaw] * w**2 * a - h * a * w, rel=1e-9)
-    assert u["platform_pitch"] == pytest.approx(s.platform.bearing_damping * a * w, rel=5e-8)
-    # the other torquer has nothing to do: measured 5.9e-11 N m against 0.089 N m (1.5e9x); 1e8 is 15x
-    assert abs(u["gyro1_outer"]) > 1e8 * abs(u["gyro1_inner"])
+    # the pitch motor overcomes the bearing's damping and carries the inner torquer's reaction: the rest of
+    # its command is that torquer's, to 4.4e-5 of it (measured; 1e-3 allows it)
+    rest = u["platform_pitch"] - s.platform.bearing_damping * a * w
+    assert rest == pytest.approx(u["gyro1_inner"], rel=1e-3)
+    # the inner torquer has next to nothing to do: the frames' coupling at round-off, which moves with where
+    # the platform stands (6e-11 N m at a pedestal CoM 0.35 m up, 5.7e-10 at 0.197 m), against 0.089 N m
+    # (1.6e8x); 1e7 leaves 16x
+    assert abs(u["gyro1_outer"]) > 1e7 * abs(u["gyro1_inner"])

@@ -52,14 +52,10 @@ def test_launcher_vibration_reports_five_seeds_near_the_paper(tmp_path):
     summary = run_summary(tmp_path, "launcher-vibration")
     assert list(summary["launcher_per_seed"]) == ["0", "1", "2", "3", "4"]
     ratios = {k: summary[f"sigma_accel_{k}_rad_s2"] / v for k, v in PAPER.items()}
-    for key in PAPER:  # 0 would be five runs of one seed; measured 8-16 % of the mean
+    for key in PAPER:  # 0 would be five runs of one seed; measured 7-29 % of the mean
         assert summary[f"sigma_accel_{key}_rad_s2_spread"] > 0
-    # The calibration reaches the pedestal's pitch within the paper's +-15 % (the paper's figure, the one
-    # physical bound here; measured 0.984 on 2026-12-17). The tilt pair cannot both be reached with plausible
-    # mounts (docs/design.md, "Calibration"), and the other three bounds have no physical reason: they are
-    # regression guards around what the calibration reached, measured 1.185, 0.777, 0.634 on 2026-12-17
-    # (docs/design.md's figures); issue 15 recalibrates them.
-    assert ratios["pedestal_pitch"] == pytest.approx(1.0, abs=0.15)
-    assert 0.85 <= ratios["pedestal_tilt"] <= 1.3  # regression guard: measured 1.185, issue 15 recalibrates
-    assert 0.65 <= ratios["turret_pitch"] <= 1.15  # regression guard: measured 0.777, issue 15 recalibrates
-    assert 0.5 <= ratios["turret_tilt"] <= 1.15  # regression guard: measured 0.634, issue 15 recalibrates
+    # The paper's four figures within its +-15 % (issue 15): the calibrated launcher (docs/design.md, "The
+    # launcher-vibration study and its calibration"), measured 1.045, 1.050, 1.058, 0.915 on 2026-12-18.
+    # The turret's tilt is the closest to the band: its five-seed mean is uncertain by about 13 %.
+    for key in PAPER:
+        assert ratios[key] == pytest.approx(1.0, abs=0.15), key

@@ -127,11 +127,13 @@ def test_calibrate_prints_and_writes_the_four_figures(tmp_path, capsys):
 
 
 def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
-    # A tiny search (one generation, 68 evaluations, about 30 s): its scenario file, run through the
+    # A tiny search (one generation, 88 evaluations, unpolished, about 20 s): its scenario file, run through the
     # spectral model again, gives the objective the search reported, and every parameter is inside its bound.
     from gyromj.calibrate import PARAMETERS, carried_masses, current_values, outside_bounds
     from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
 
+    bundled = vibration()
+    start = current_values(bundled, carried_masses(bundled))
     out, figures = tmp_path / "found.toml", tmp_path / "found.json"
     args = [
         "calibrate",
@@ -142,6 +144,7 @@ def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
         "1",
         "--popsize",
         "2",
+        "--no-polish",
         "--summary-json",
         str(figures),
     ]
@@ -150,8 +153,16 @@ def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
     s = scenario(name=str(out))
     assert s.name == "found"
     sigma = launcher_spectra(s).sigma
-    objective = sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER)
-    assert objective == pytest.approx(fit["objective"], rel=1e-9)  # round-off of the file's repr'd floats
+    mismatch = sum(math.log(sigma[k] / PAPER[k]) ** 2 for k in PAPER)
+    assert mismatch == pytest.approx(fit["mismatch"], rel=1e-9)  # round-off of the file's repr'd floats
+    # the objective adds the distance from the bundled values, each move a fraction of its bound's range
+    distance = 0.0
+    for b in PARAMETERS:
+        scale = math.log if b.log else float
+        bundled = min(max(start[b.key], b.low), b.high)
+        distance += ((scale(fit["parameters"][b.key]["value"]) - scale(bundled)) / (scale(b.high) - scale(b.low))) ** 2
+    assert fit["prior_distance"] == pytest.approx(distance, rel=1e-9)
+    assert fit["objective"] == pytest.approx(mismatch + fit["prior_weight"] * distance, rel=1e-9)
     values = current_values(s, carried_masses(s))
     assert (
         outside_bounds(s, carried_masses(s)) == []
@@ -186,3 +197,25 @@ def test_parameters_outside_their_bounds_are_listed(tmp_path, capsys):
         assert main(["calibrate", *bad]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and names in err
+
+
+def test_the_binding_analysis_looks_past_each_bound_the_point_meets():
+    # On the bundled launcher with its tyres at their softest bound (5e5 N/m) every figure lies below the
+    # paper's (measured 0.24-0.33 of it): a softer tyre passes less of the road, so looking past that bound
+    # lowers the figures further and raises the objective, and the bound does not bind. A parameter inside
+    # its bound is not looked at.
+    from gyromj.calibrate import BOUNDS, Objective, binding, current_values
+    from gyromj.statistics import PAPER_LAUNCHER_SIGMA as PAPER
+
+    objective = Objective("launcher-vibration", ["vehicle.tyre_stiffness=5e5"])
+    values = current_values(objective.base, objective.carried)
+    at_bound = {"vehicle.tyre_stiffness": "low", "pedestal.mass": None}
+    found = binding(objective, values, at_bound)
+    assert list(found) == ["vehicle.tyre_stiffness"]
+    tyre = found["vehicle.tyre_stiffness"]
+    low, high = BOUNDS["vehicle.tyre_stiffness"].low, BOUNDS["vehicle.tyre_stiffness"].high
+    assert tyre["relaxed_value"] == pytest.approx(low * (low / high) ** 0.1, rel=1e-12)  # 10 % of the log range
+    here = objective.sigma(objective.prior)
+    assert all(here[k] < PAPER[k] for k in PAPER)
+    assert all(tyre["ratios"][k] < here[k] / PAPER[k] for k in PAPER)
+    assert tyre["objective_change"] > 0
