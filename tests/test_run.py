@@ -58,7 +58,7 @@ def test_the_bump_moves_the_launcher_and_a_flat_road_does_not():
     # a 5 cm bump under one axle of a 4 m wheelbase pitches a rigid chassis 12.5 mrad; through the
     # suspension the peak is 3.8 mrad (measured): 1 mrad is well below it, and far above a flat road's
     assert bump["vehicle_pitch"] > 1e-3
-    # starts at the static equilibrium, nothing to excite: measured 2.4e-7 rad (the equilibrium's residual)
+    # starts at the static equilibrium, nothing to excite: measured 2.3e-7 rad (the equilibrium's residual)
     assert rest["vehicle_pitch"] < 1e-6
 
 
