@@ -241,9 +241,18 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
 
     objective = Objective(scenario, given, prior_weight)
     bounds = np.array(search_bounds())
+    started, generation = time.perf_counter(), 0
+
+    def progress(intermediate_result) -> None:  # one line a generation: a search takes minutes
+        nonlocal generation
+        generation += 1
+        print(f"  generation {generation}/{generations}: best objective {intermediate_result.fun:.4g} "
+              f"({time.perf_counter() - started:.0f} s)", flush=True)  # fmt: skip
+
     result = differential_evolution(
         objective, bounds, maxiter=generations, popsize=popsize, seed=seed, workers=workers,
         updating="deferred" if workers > 1 else "immediate", polish=False, tol=1e-8, x0=objective.prior,
+        callback=progress,
     )  # fmt: skip
     x, cost, evaluations = result.x, float(result.fun), int(result.nfev)
     if polish:
@@ -259,7 +268,8 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
 
             # from the search's best and from the scenario's own values: a 22-parameter search of a few
             # generations may end in another basin than the one the first estimates lie in
-            for start in (result.x, objective.prior):
+            for where, start in (("the search's best", result.x), ("the scenario's values", objective.prior)):
+                print(f"  polishing from {where} (L-BFGS-B, at most {POLISH_ITERATIONS} iterations)", flush=True)
                 found = minimize(with_gradient, start, jac=True, method="L-BFGS-B", bounds=bounds,
                                  options={"maxiter": POLISH_ITERATIONS})  # fmt: skip
                 evaluations += int(found.nfev) * (len(x) + 1)
