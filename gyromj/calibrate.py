@@ -23,6 +23,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
+import shlex
 import sys
 import time
 from dataclasses import dataclass
@@ -83,6 +86,13 @@ PARAMETERS = (
 
 
 BOUNDS = {b.key: b for b in PARAMETERS}
+
+
+# The two searched quantities that are not fields, and the fields that set them.
+SET_BY = {
+    "mount_damping_ratio": "; c/sqrt(k m), set by {body}.mount_damping and {body}.mount_stiffness",
+    "platform_inertia_scale": "; of the first (60, 70, 95) kg m^2, set by turret.platform_inertia",
+}
 
 
 def carried_masses(s) -> dict[str, float]:
@@ -291,6 +301,10 @@ POLISH_ITERATIONS = 100
 # (Measured: at 0.01 the fit left the tilts 1.136 and 0.877 of the paper's, to stay 2.2 ranges² nearer.)
 PRIOR_WEIGHT = 1e-3
 
+# Beyond this the distance outweighs the figures: a parameter's whole-range move would cost as much as a
+# figure off by a factor e, and the search would stay where it starts.
+MAX_PRIOR_WEIGHT = 1.0
+
 # How far past a bound the binding analysis looks: a tenth of the bound's range, in the search's scale.
 RELAX = 0.1
 
@@ -453,7 +467,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", metavar="FILE.toml", help="with --fit: the scenario with the parameters found")
     parser.add_argument("--generations", type=int, default=30, help="with --fit: differential evolution's generations")
     parser.add_argument("--popsize", type=int, default=8, help="with --fit: population per parameter (default 8)")
-    parser.add_argument("--workers", type=int, default=2, help="with --fit: local processes (default 2)")
+    parser.add_argument(
+        "--workers", type=int, default=min(2, os.cpu_count() or 1), help="with --fit: local processes (default 2)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="with --fit: the search's seed")
     parser.add_argument(
         "--polish", action=argparse.BooleanOptionalAction, default=True,
@@ -475,8 +491,24 @@ def main(argv: list[str] | None = None) -> int:
                              ("--workers", args.workers, 1), ("--seed", args.seed, 0)):  # fmt: skip
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
-    if not (math.isfinite(args.prior_weight) and args.prior_weight >= 0):
-        raise ValueError(f"--prior-weight must be a finite number >= 0, got {args.prior_weight:g}")
+    if not (math.isfinite(args.prior_weight) and 0 <= args.prior_weight <= MAX_PRIOR_WEIGHT):
+        raise ValueError(f"--prior-weight must be a number from 0 to {MAX_PRIOR_WEIGHT:g}, got {args.prior_weight:g}")
+    cores = os.cpu_count() or 1
+    if args.workers > cores:  # each worker is a Python process with MuJoCo loaded
+        raise ValueError(f"--workers must be at most the {cores} cores here, got {args.workers}")
+    if not args.fit:
+        tuning = {"generations": "--generations", "popsize": "--popsize", "workers": "--workers", "seed": "--seed",
+                  "prior_weight": "--prior-weight", "polish": "--no-polish"}  # fmt: skip
+        given = [flag for dest, flag in tuning.items() if getattr(args, dest) != parser.get_default(dest)]
+        if given:
+            raise ValueError(f"{given[0]} tunes the search: give --fit with it")
+    if args.out:
+        stem = Path(args.out).stem  # the written scenario's name: refused now, not after the search
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", stem):
+            raise ValueError(
+                f"--out: the file's name {stem!r} names the scenario written: letters, digits, '-', '_' and '.', "
+                "starting with a letter or digit"
+            )
     summary_path = check_file(args.summary_json, "--summary-json", args.force) if args.summary_json else None
     figure_path = check_file(args.figure, "--figure", args.force, (".png",)) if args.figure else None
     out_path = check_file(args.out, "--out", args.force, (".toml",)) if args.out else None
@@ -485,6 +517,17 @@ def main(argv: list[str] | None = None) -> int:
     launcher_spectra(s)  # refuses what the spectral model cannot take, before a search starts
     extra: dict = {}
     if args.fit:
+        carried = carried_masses(s)
+        for key, values in element_values(s, carried).items():
+            b, start = BOUNDS[key], float(np.mean(values))
+            if len(set(values)) > 1:
+                what = ("scales the three inertias by one factor" if key.endswith("_scale")
+                        else "moves the four elements together")  # fmt: skip
+                print(f"  {key}: the search {what}, from their mean {start:.4g} {unit(key)} "
+                      f"(now {', '.join(f'{v:.4g}' for v in values)})")  # fmt: skip
+            if not b.low <= start <= b.high:
+                print(f"  {key}: {start:.4g} {unit(key)} is outside its bound; the search starts from "
+                      f"{min(max(start, b.low), b.high):g} and the distance is counted from there")  # fmt: skip
         start = time.perf_counter()
         values, cost, evaluations, objective = fit(
             args.scenario,
@@ -515,7 +558,7 @@ def main(argv: list[str] | None = None) -> int:
         binds = binding(objective, values, {k: v["at_bound"] for k, v in table.items()})
         print(binding_lines(binds, cost))
         write_text(out_path, text, args.force)
-        print(f"  scenario written to {out_path} (run it with: gyromj run {out_path})")
+        print(f"  scenario written to {out_path} (run it with: gyromj run {shlex.quote(str(out_path))})")
         s = load(str(out_path))
         extra = {"fit": {"parameters": table, "objective": cost, "evaluations": evaluations,
                          "mismatch": cost - args.prior_weight * distance,
@@ -528,8 +571,8 @@ def main(argv: list[str] | None = None) -> int:
     carried = carried_masses(s)
     outside = outside_bounds(s, carried)
     values = element_values(s, carried)
-    shown = [f"{k} ({', '.join(f'{v:.4g}' for v in values[k])} {unit(k)}; bound {BOUNDS[k].low:g}-{BOUNDS[k].high:g})"
-             for k in outside]  # fmt: skip
+    shown = [f"{k} ({', '.join(f'{v:.4g}' for v in values[k])} {unit(k)}; bound {BOUNDS[k].low:g}-{BOUNDS[k].high:g}"
+             f"{SET_BY.get(k.split('.')[1], '').format(body=k.split('.')[0])})" for k in outside]  # fmt: skip
     print(f"  parameters outside their bounds (docs/sources.md §4): {'; '.join(shown) if shown else 'none'}")
     if figure_path is not None:
         with replacing(figure_path, args.force) as temporary:

@@ -102,7 +102,7 @@ class Vehicle(Section):
     tyre_damping: float = q(
         0.0,
         "N s/m",
-        "per wheel; calibrated within 0-2000 N s/m (sources.md §4): the fit's 1e-8, none",
+        "per wheel; calibrated within 0-2000 N s/m (sources.md §4): the fit took it to its physical limit, 0",
         ge=0,
     )
     pedestal_position: list[float] = qv(
@@ -192,20 +192,20 @@ class Pedestal(Section):
     mount_half_width: float = q(
         0.72,
         "m",
-        "b; calibrated within 0.35-0.75 m (sources.md §4), first 0.5",
+        "b; calibrated within 0.35-0.75 m (sources.md §4), before 0.67 (box estimate 0.5)",
         gt=0,
     )
     mount_length: float = q(0.25, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
         [2.6e6] * 4,
         "N/m",
-        "k_w11..k_w14; calibrated within 1e5-5e6 N/m (sources.md §4), first 1.5e5",
+        "k_w11..k_w14; calibrated within 1e5-5e6 N/m (sources.md §4), before 2.19e6 (box estimate 1.5e5)",
         n=4,
     )
     mount_damping: list[NonNegative] = qv(
         [851.0] * 4,
         "N s/m",
-        "c_w11..c_w14, zeta = c/sqrt(k m) = 0.016; calibrated within zeta 0.01-0.2 (sources.md §4), first 600",
+        "c_w11..c_w14, zeta = c/sqrt(k m) = 0.016; calibrated within zeta 0.01-0.2 (sources.md §4), before 820",
         n=4,
     )
     com_height: float = q(
@@ -279,20 +279,20 @@ class Turret(Section):
     mount_half_width: float = q(
         0.275,
         "m",
-        "b; calibrated within 0.2-0.6 m (sources.md §4), first 0.45",
+        "b; calibrated within 0.2-0.6 m (sources.md §4), before 0.37 (box estimate 0.45)",
         gt=0,
     )
     mount_length: float = q(0.2, "m", "estimate: free length of each element (vertical)", gt=0)
     mount_stiffness: list[Positive] = qv(
         [1.5e6] * 4,
         "N/m",
-        "k_w21..k_w24; calibrated within 1e5-5e6 N/m (sources.md §4), first 1e6",
+        "k_w21..k_w24; calibrated within 1e5-5e6 N/m (sources.md §4), before 1.25e6 (box estimate 1e6)",
         n=4,
     )
     mount_damping: list[NonNegative] = qv(
         [321.0] * 4,
         "N s/m",
-        "c_w21..c_w24, zeta = c/sqrt(k m) = 0.0105; calibrated within zeta 0.01-0.2 (sources.md §4), first 2500",
+        "c_w21..c_w24, zeta = c/sqrt(k m) = 0.0105; calibrated within zeta 0.01-0.2 (sources.md §4), before 406",
         n=4,
     )
     tgp_position: list[float] = qv(

@@ -193,6 +193,8 @@ def launcher_spectra(s: Scenario, road: str = "expected") -> LauncherSpectra:
     for the scenario's own seed (what one run over a whole period of the road measures)."""
     if road not in ("expected", "realized"):
         raise ValueError(f"road must be 'expected' or 'realized', not {road!r}")
+    if s.fixed_base or s.excitation.kind == "pedestal":  # no launcher to vibrate: it is held or prescribed
+        raise ValueError("fixed_base / excitation.kind: the spectral model needs the launcher free on its elements")
     if s.road.profile != "iso8608":
         raise ValueError(f"road.profile: the spectral model needs an iso8608 road, not {s.road.profile!r}")
     if not s.vehicle.speed > 0:

@@ -216,6 +216,11 @@ def test_parameters_outside_their_bounds_are_listed(tmp_path, capsys):
         (["--fit"], "--out"),
         (["--out", "x.toml"], "--fit"),
         (["--fit", "--out", "x.toml", "--generations", "0"], "--generations"),
+        (["--generations", "3"], "--generations"),  # a search's setting without the search
+        (["--no-polish"], "--no-polish"),
+        (["--fit", "--out", "x.toml", "--workers", "9999"], "--workers"),  # more processes than cores
+        (["--fit", "--out", "x.toml", "--prior-weight", "2"], "--prior-weight"),  # the search would not move
+        (["--set", "fixed_base=true"], "fixed_base"),  # no launcher to vibrate
     ):
         assert main(["calibrate", *bad]) == 2
         err = capsys.readouterr().err.strip()
@@ -242,3 +247,16 @@ def test_the_binding_analysis_looks_past_each_bound_the_point_meets():
     assert all(here[k] < PAPER[k] for k in PAPER)
     assert all(tyre["ratios"][k] < here[k] / PAPER[k] for k in PAPER)
     assert tyre["objective_change"] > 0
+
+
+def test_a_written_scenario_name_that_cannot_be_is_refused_before_the_search(tmp_path, capsys):
+    # The file's name is the scenario's: refused before any work, and a file of the user's so named is
+    # left as it was even with --force (before, the search ran and the file was replaced by one that
+    # could not be loaded).
+    mine = tmp_path / "my fit.toml"
+    mine.write_text("# the user's\n")
+    args = ["calibrate", "--fit", "--out", str(mine), "--force", "--generations", "1", "--popsize", "2"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--out" in err and "'my fit'" in err
+    assert mine.read_text() == "# the user's\n"
