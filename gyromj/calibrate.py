@@ -179,9 +179,13 @@ def _to_values(x: np.ndarray) -> dict[str, float]:
     return {b.key: value(b, v) for b, v in zip(PARAMETERS, x)}
 
 
+def _clip(b: Bound, value: float) -> float:
+    return min(max(value, b.low), b.high)
+
+
 def _to_search(values: dict[str, float]) -> np.ndarray:
     """The search's coordinates of PARAMETERS values, each clipped into its bound."""
-    return np.array([(math.log if b.log else float)(min(max(values[b.key], b.low), b.high)) for b in PARAMETERS])
+    return np.array([(math.log if b.log else float)(_clip(b, values[b.key])) for b in PARAMETERS])
 
 
 def search_bounds() -> list[tuple[float, float]]:
@@ -317,11 +321,10 @@ def binding(objective: Objective, values: dict[str, float], at_bound: dict[str, 
     x = _to_search(values)
     base = objective(x)
     out = {}
-    for i, b in enumerate(PARAMETERS):
+    for i, (b, (low, high)) in enumerate(zip(PARAMETERS, search_bounds())):
         side = at_bound.get(b.key)
         if side is None:
             continue
-        low, high = search_bounds()[i]
         moved = x.copy()
         moved[i] = (low - RELAX * (high - low)) if side == "low" else (high + RELAX * (high - low))
         if not b.log and b.low >= 0 and moved[i] < 0:  # a quantity that cannot be negative: not looked past
@@ -455,7 +458,7 @@ def binding_lines(binds: dict[str, dict], cost: float) -> str:
 def main(argv: list[str] | None = None) -> int:
     from gyromj.cli import Parser
     from gyromj.outputs import check_distinct, check_file, replacing, write_text
-    from gyromj.scenario import load
+    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load
     from gyromj.spectral import launcher_spectra
 
     parser = Parser(prog="gyromj calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -504,11 +507,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"{given[0]} tunes the search: give --fit with it")
     if args.out:
         stem = Path(args.out).stem  # the written scenario's name: refused now, not after the search
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", stem):
-            raise ValueError(
-                f"--out: the file's name {stem!r} names the scenario written: letters, digits, '-', '_' and '.', "
-                "starting with a letter or digit"
-            )
+        if not re.fullmatch(NAME_PATTERN, stem):
+            raise ValueError(f"--out: the file's name {stem!r} names the scenario written: {NAME_RULE}")
     summary_path = check_file(args.summary_json, "--summary-json", args.force) if args.summary_json else None
     figure_path = check_file(args.figure, "--figure", args.force, (".png",)) if args.figure else None
     out_path = check_file(args.out, "--out", args.force, (".toml",)) if args.out else None
@@ -527,7 +527,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"(now {', '.join(f'{v:.4g}' for v in values)})")  # fmt: skip
             if not b.low <= start <= b.high:
                 print(f"  {key}: {start:.4g} {unit(key)} is outside its bound; the search starts from "
-                      f"{min(max(start, b.low), b.high):g} and the distance is counted from there")  # fmt: skip
+                      f"{_clip(b, start):g} and the distance is counted from there")  # fmt: skip
         start = time.perf_counter()
         values, cost, evaluations, objective = fit(
             args.scenario,
@@ -550,9 +550,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         text = scenario_toml(args.scenario, [*args.set, *found], header, out_path.stem)
         distance = objective.distance(_to_search(values))
+        figures_off = cost - args.prior_weight * distance
         print(f"calibrated in {time.perf_counter() - start:.0f} s: {evaluations} evaluations, objective {cost:.4g} "
-              f"(the figures' mismatch {cost - args.prior_weight * distance:.4g}, squared distance from the "
-              f"scenario's values {distance:.4g} x weight {args.prior_weight:g})")  # fmt: skip
+              f"(the figures' mismatch {figures_off:.4g}, squared distance from the scenario's values "
+              f"{distance:.4g} x weight {args.prior_weight:g})")  # fmt: skip
         lines, table = parameter_table(values)
         print("\n".join(lines))
         binds = binding(objective, values, {k: v["at_bound"] for k, v in table.items()})
@@ -561,7 +562,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  scenario written to {out_path} (run it with: gyromj run {shlex.quote(str(out_path))})")
         s = load(str(out_path))
         extra = {"fit": {"parameters": table, "objective": cost, "evaluations": evaluations,
-                         "mismatch": cost - args.prior_weight * distance,
+                         "mismatch": figures_off,
                          "prior_weight": args.prior_weight, "prior_distance": distance,
                          "scenario": str(out_path), "binding": binds}}  # fmt: skip
     start = time.perf_counter()

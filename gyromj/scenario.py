@@ -41,15 +41,15 @@ MIN_WELCH_SAMPLES, MAX_WELCH_SAMPLES = 16, 1e6
 MAX_EXCITATION_SAMPLES = 5e7  # doubles: 400 MB at the limit
 
 
+# A scenario's name names files: what it may hold, and the pattern that says so.
+NAME_RULE = "letters, digits, '-', '_' and '.', starting with a letter or digit"
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+
+
 class Scenario(Section):
     """A complete, validated run description."""
 
-    name: str = q(
-        "unnamed",
-        "-",
-        "scenario name: letters, digits, '-', '_' and '.', starting with a letter or digit (it names files)",
-        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
-    )
+    name: str = q("unnamed", "-", f"scenario name: {NAME_RULE} (it names files)", pattern=NAME_PATTERN)
     description: str = q("", "-", "one line shown by `gyromj scenarios`")
     duration: float = q(2.0, "s", "simulated time", gt=0)
     seed: int = q(0, "-", "seed of every random choice in the run", ge=0)

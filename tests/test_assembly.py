@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -37,30 +38,16 @@ WALL_CLOCK = {"wall_time_s", "realtime_factor"}
 ADDED = {"unmeasured", "log_state", "state", "state_source", "estimation_rms_error_rad", "gyro_drift_rad_per_min"}
 
 # The launcher they were recorded with, before issue 15's calibration moved it (docs/design.md, "The
-# launcher-vibration study and its calibration"): its masses, inertias, mounts and the vehicle's suspension.
+# launcher-vibration study and its calibration"): its masses, inertias, mounts and the vehicle's suspension,
+# the first estimates the calibration starts from, kept as a scenario in docs/calibration/.
+FIRST_ESTIMATES = tomllib.loads(
+    (REPO / "docs" / "calibration" / "launcher-vibration-first-estimates.toml").read_text(encoding="utf-8")
+)
 RECORDED_LAUNCHER = [
-    "pedestal.mass=400.0",
-    "pedestal.tilt_inertia=40.0",
-    "pedestal.pitch_inertia=55.0",
-    "pedestal.com_height=0.35",
-    "pedestal.mount_half_length=0.6",
-    "pedestal.mount_half_width=0.67",
-    "pedestal.mount_stiffness=[2190000.0, 2190000.0, 2190000.0, 2190000.0]",
-    "pedestal.mount_damping=[820.0, 820.0, 820.0, 820.0]",
-    "turret.platform_mass=350.0",
-    "turret.rail_guide_mass=250.0",
-    "turret.platform_inertia=[60.0, 70.0, 95.0]",
-    "turret.platform_com_height=0.15",
-    "turret.rail_pivot_height=0.45",
-    "turret.mount_half_length=0.5",
-    "turret.mount_half_width=0.37",
-    "turret.mount_stiffness=[1250000.0, 1250000.0, 1250000.0, 1250000.0]",
-    "turret.mount_damping=[406.0, 406.0, 406.0, 406.0]",
-    "vehicle.roll_inertia=6000.0",
-    "vehicle.unsprung_mass=300.0",
-    "vehicle.suspension_damping=20000.0",
-    "vehicle.tyre_stiffness=1000000.0",
-    "vehicle.tyre_damping=0.0",
+    f"{table}.{key}={value!r}"
+    for table in ("pedestal", "turret", "vehicle")
+    for key, value in FIRST_ESTIMATES[table].items()
+    if key != "speed"  # the scenario's, not the launcher's
 ]
 # At the timestep and on the launcher they were recorded with (1e-4 s, the default then): the run's code
 # may change only what round-off would, and these show it changed nothing at all.
