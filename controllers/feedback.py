@@ -38,6 +38,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from gyromj import kernels
 from gyromj.controllers.estimator import FilterDesign, KalmanFilter, design_filter
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
@@ -52,6 +53,7 @@ from gyromj.summary import Part
 # Platform joints within SUBSYSTEM_JOINTS and the inertial axis each one turns about (x, y, z).
 PLATFORM_AXES = {"platform_roll": 0, "platform_pitch": 1, "platform_yaw": 2}
 GYRO_JOINTS = tuple(j for j in SUBSYSTEM_JOINTS if j.startswith("gyro"))
+NOISE_BLOCK = 250  # control periods of ideal-sensor noise drawn at once
 
 
 def state_limits(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -170,7 +172,7 @@ class PlatformController:
         self.base_quat = sensor_slice(m, f"{mount}_attitude")
         self.base_gyro = sensor_slice(m, f"{mount}_imu_gyro")
         self.base_angacc = sensor_slice(m, f"{mount}_angacc")
-        self.inverse_quat, self.base_angacc_local = np.empty(4), np.empty(3)
+        self.base_angacc_local = np.empty(3)
         self.rng = np.random.default_rng(s.seed + 1)
         self.noise = (s.control.angle_noise, s.control.rate_noise)
         self.bias = (s.control.angle_bias, s.control.rate_bias)
@@ -188,15 +190,11 @@ class PlatformController:
         self.last_correction = np.zeros(len(CORRECTION_MOTORS))
         self.reading = None  # the period's realisable measurements (gyromj.sensors.Reading)
         self.estimation_sq = np.zeros(3)
-        # statistics
-        self.periods = 0
+        # statistics (gyromj.kernels.account): the running figures, each motor's peak command and saturated periods
+        self.figures = np.zeros(6)
+        self.figures[kernels.INITIAL_ERROR] = np.nan  # none yet
         self.saturated = np.zeros(len(CORRECTION_MOTORS))
         self.peak_command = np.zeros(len(CORRECTION_MOTORS))
-        self.tracking_peak = 0.0
-        self.itae = 0.0  # integral of t |e| dt, rad s^2
-        self.excess = 0.0  # integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s
-        self.initial_error: float | None = None
-        self.last_unsettled = 0.0
         # The per-period path, resolved once: index arrays fused, views of the arrays kept (a property
         # read of MjData makes a new numpy view each time), constants made once.
         self.direct_x = np.concatenate([self.gyro_pos, 7 + self.gyro_pos])
@@ -211,6 +209,24 @@ class PlatformController:
         # the state mj_inverse reads (not ctrl: the inverse gives the whole generalised force, actuation and all)
         self.ff_arrays = (dd.qpos, dd.qvel, dd.qacc, dd.mocap_pos, dd.mocap_quat)
         self.ff_qfrc = dd.qfrc_inverse
+        # For gyromj.kernels: addresses as int64 arrays, -K once, the period's outputs written in place.
+        self.quat_at, self.gyro_at = self.platform_quat.start, self.platform_gyro.start
+        self.base_at = np.array([self.base_quat.start, self.base_gyro.start, self.base_angacc.start])
+        self.desired_at = np.concatenate([self.ff_platform_q, self.ff_platform_v, self.ff_gyro_q, self.ff_gyro_v])
+        self.minus_K = np.ascontiguousarray(-self.gains.K)
+        self.switches = np.array(
+            [self.feedforward_on, self.friction is not None, self.correction_on, self.cone is not None]
+        )
+        self.friction_of_motor = self.friction if self.friction is not None else np.zeros(len(CORRECTION_MOTORS))
+        angle_noise, rate_noise = self.noise
+        self.errors = np.array([*self.bias, bool(angle_noise), bool(rate_noise)], dtype=float)
+        self.noise_scales = np.array([angle_noise] * 7 + [rate_noise] * 7)
+        self.noise_on = bool(angle_noise or rate_noise)
+        self.noise_block, self.noise_row = np.zeros((NOISE_BLOCK, 14)), NOISE_BLOCK if self.noise_on else -1
+        self.x = np.empty(14)
+        # u_p and u_k are written where the logs read them
+        self.u_p, self.u_k = scene.control.feedforward, scene.control.correction
+        self.tanh_arg, self.friction_tanh = np.zeros(len(CORRECTION_MOTORS)), np.zeros(len(CORRECTION_MOTORS))
         if self.state_source != "ideal":
             self._use_free_base(believed)
         self.bound: mujoco.MjData | None = None  # the run's data whose views are kept (see _bind)
@@ -265,32 +281,41 @@ class PlatformController:
 
     def measured_state(self, d: mujoco.MjData) -> np.ndarray:
         """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors of
-        ``control.state_source``."""
+        ``control.state_source`` (the ideal ones: gyromj.kernels.ideal_state, written into self.x)."""
         if d is not self.bound:
             self._bind(d)
         if self.sensors is not None:
             return self._realisable_state(d)
-        sd = self.sd
-        x = np.empty(14)
-        x[self.direct_x] = sd[self.direct_sensor]  # gyro angles and rates
-        angles = euler(*sd[self.platform_quat].tolist())  # roll, pitch, yaw: platform_pos's order
-        x[self.platform_pos] = angles
-        # the model's platform rates are its angles' derivatives: the rate gyro's body rates turned into them
-        x[7 + self.platform_pos] = euler_rates(angles, sd[self.platform_gyro].tolist())
-        angle_noise, rate_noise = self.noise
-        angle_bias, rate_bias = self.bias
-        if angle_bias:
-            x[:7] += angle_bias
-        if rate_bias:
-            x[7:] += rate_bias
-        if angle_noise:
-            x[:7] += self.rng.normal(0.0, angle_noise, 7)
-        if rate_noise:
-            x[7:] += self.rng.normal(0.0, rate_noise, 7)
-        if angle_bias or angle_noise:  # the attitude used is the truth but for what was added to it
-            added = x[self.platform_pos] - angles
-            self.estimation_sq += added * added
-        return x
+        row = self._noise_row()
+        kernels.ideal_state(
+            self.sd,
+            self.direct_sensor,
+            self.direct_x,
+            self.platform_pos,
+            self.quat_at,
+            self.gyro_at,
+            self.errors,
+            self.noise_block,
+            row,
+            self.x,
+            self.estimation_sq,
+        )
+        return self.x
+
+    def _noise_row(self) -> int:
+        """This period's row of ideal-sensor noise in self.noise_block (7 angles, then 7 rates; -1 without
+        noise). The block holds NOISE_BLOCK periods, drawn at once: the generator's stream in the order of
+        one draw a period (the angles', then the rates', of those that are on), each value loc + scale z as
+        Generator.normal makes it."""
+        row = self.noise_row
+        if row == NOISE_BLOCK:
+            on = self.noise_scales != 0
+            z = self.rng.standard_normal((NOISE_BLOCK, int(on.sum())))
+            self.noise_block[:, on] = 0.0 + self.noise_scales[on] * z
+            row = 0
+        if row >= 0:
+            self.noise_row = row + 1
+        return row
 
     def _realisable_state(self, d: mujoco.MjData) -> np.ndarray:
         """x from the realisable sensors (and the attitude's error against the truth, for the figure)."""
@@ -352,20 +377,6 @@ class PlatformController:
         x_p[7 + self.platform_pos] = ref_rate[self.platform_axis]
         return x_p
 
-    def _base_motion(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The base's inertial [roll, pitch, yaw], rate and angular acceleration (mount axes) the
-        programmed control uses: the ideal sensors, or the base IMU's readings."""
-        if self.reading is not None:
-            r = self.reading
-            return r.base_attitude, r.base_rate, r.base_angacc
-        sd = self.sd
-        # the joints turn about the base's own axes: its angular acceleration (a frameangacc sensor, in the
-        # world's axes) turned into them, as its rate gyro's rate already is
-        quat = sd[self.base_quat]
-        mujoco.mju_negQuat(self.inverse_quat, quat)
-        mujoco.mju_rotVecQuat(self.base_angacc_local, sd[self.base_angacc], self.inverse_quat)
-        return np.array(euler(*quat.tolist())), sd[self.base_gyro], self.base_angacc_local
-
     def _measured_base_into_model(self) -> None:
         """The free base from the base IMU alone: its integrated attitude; its rate gyro's rate and that
         rate's derivative by difference (body axes, as the free joint's); its accelerometer's specific force f,
@@ -380,30 +391,53 @@ class PlatformController:
         qacc[v + 3 : v + 6] = r.base_angacc
         qvel[self.spin_dofs] = self.spin_rates
 
-    def feedforward(self, d: mujoco.MjData, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> np.ndarray:
-        """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion."""
-        if d is not self.bound:
-            self._bind(d)
-        if self.reading is not None:
-            self._measured_base_into_model()
-        else:
-            for mine, theirs in zip(self.ff_arrays, self.d_arrays):
-                mine[:] = theirs
+    def _feedforward_inputs(self, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> None:
+        """The state mj_inverse reads for the desired motion on the current base motion: the run's own
+        (ideal sensors: gyromj.kernels.feedforward_inputs), or the free base the base IMU's readings drive."""
+        if self.reading is None:
+            kernels.feedforward_inputs(
+                *self.d_arrays,
+                *self.ff_arrays,
+                self.sd,
+                self.base_at,
+                self.desired_at,
+                self.platform_axis,
+                ref,
+                ref_rate,
+                ref_acc,
+                self.motor_dofs,
+                self.friction_velocity,
+                self.base_angacc_local,
+                self.tanh_arg,
+            )
+            return
+        self._measured_base_into_model()
         qpos, qvel, qacc = self.ff_arrays[:3]
-        base, base_rate, base_angacc = self._base_motion(d)
+        r = self.reading
         a = self.platform_axis  # small angles: joint = inertial - base, about the same axis
-        qpos[self.ff_platform_q] = ref[a] - base[a]
-        qvel[self.ff_platform_v] = ref_rate[a] - base_rate[a]
-        qacc[self.ff_platform_v] = ref_acc[a] - base_angacc[a]
+        qpos[self.ff_platform_q] = ref[a] - r.base_attitude[a]
+        qvel[self.ff_platform_v] = ref_rate[a] - r.base_rate[a]
+        qacc[self.ff_platform_v] = ref_acc[a] - r.base_angacc[a]
         qpos[self.ff_gyro_q] = 0.0  # the gyros held at their null, at rest in the platform
         qvel[self.ff_gyro_v] = 0.0
         qacc[self.ff_gyro_v] = 0.0
+        np.divide(qvel[self.motor_dofs], self.friction_velocity, out=self.tanh_arg)
+
+    def feedforward(self, d: mujoco.MjData, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> np.ndarray:
+        """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion, plus,
+        with the friction feedforward, the bearings' Coulomb friction along the desired relative motion,
+        smoothed near rest (into self.u_p)."""
+        if d is not self.bound:
+            self._bind(d)
+        self._feedforward_inputs(ref, ref_rate, ref_acc)
+        self._inverse()
+        return self.u_p
+
+    def _inverse(self) -> None:
+        """mj_inverse on the feedforward model, and the friction feedforward's tanh of its joint rates."""
         mujoco.mj_inverse(self.ff_model, self.ff_data)
-        u = self.ff_qfrc[self.motor_dofs]
         if self.friction is not None:
-            # the bearings' Coulomb friction along the desired relative motion, smoothed near rest
-            u = u + self.friction * np.tanh(qvel[self.motor_dofs] / self.friction_velocity)
-        return u
+            np.tanh(self.tanh_arg, out=self.friction_tanh)  # numpy's tanh: the one the figures were made with
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         self.before_step(d)
@@ -418,40 +452,89 @@ class PlatformController:
         else:
             ref, ref_rate, ref_acc = self.reference(d.time)
             x_p = self._state_of_reference(ref, ref_rate)
-        x = self.measured_state(d)
-        u_p = self.feedforward(d, ref, ref_rate, ref_acc) if self.feedforward_on else np.zeros(7)
-        u_k = -self.gains.K @ (x - x_p) if self.correction_on else np.zeros(7)
-        self.last_correction = u_k
-        u = u_p + u_k
-        self.d_ctrl[self.motor_ids] = u
-        record = self.scene.control
-        record.reference[:3], record.reference[3:] = ref, ref_rate
-        record.feedforward[:] = u_p
-        record.correction[:] = u_k
-        self._account(d.time, u, x, x_p)
+        if self.sensors is None:  # the ideal sensors: the state and the inverse's input in one call
+            x = self.x
+            kernels.ideal_inputs(
+                self.sd,
+                self.direct_sensor,
+                self.direct_x,
+                self.platform_pos,
+                self.quat_at,
+                self.gyro_at,
+                self.errors,
+                self.noise_block,
+                self._noise_row(),
+                x,
+                self.estimation_sq,
+                self.feedforward_on,
+                *self.d_arrays,
+                *self.ff_arrays,
+                self.base_at,
+                self.desired_at,
+                self.platform_axis,
+                ref,
+                ref_rate,
+                ref_acc,
+                self.motor_dofs,
+                self.friction_velocity,
+                self.base_angacc_local,
+                self.tanh_arg,
+            )
+            if self.feedforward_on:
+                self._inverse()
+        else:
+            x = self.measured_state(d)
+            if self.feedforward_on:
+                self.feedforward(d, ref, ref_rate, ref_acc)
+        u_k = self.u_k
+        kernels.command(
+            self.ff_qfrc,
+            self.motor_dofs,
+            self.friction_of_motor,
+            self.friction_tanh,
+            self.minus_K,
+            x,
+            x_p,
+            self.switches,
+            self.u_p,
+            u_k,
+            self.d_ctrl,
+            self.motor_ids,
+            d.time,
+            self.ctrl_dt,
+            self.limits,
+            self.platform_pos,
+            self.figures,
+            self.peak_command,
+            self.saturated,
+        )
+        if self.filter is not None:
+            self.last_correction = u_k.copy()  # the filter's model input of the next period
+        if self.cone is not None:  # (at rest the record's reference stays the zeros it was made with)
+            record = self.scene.control
+            record.reference[:3], record.reference[3:] = ref, ref_rate
 
-    def _account(self, t: float, u: np.ndarray, x: np.ndarray, x_p: np.ndarray) -> None:
-        self.periods += 1
-        magnitude = np.abs(u)
-        np.maximum(self.peak_command, magnitude, out=self.peak_command)
-        self.saturated += magnitude > self.limits
-        error = x[self.platform_pos] - x_p[self.platform_pos]
-        norm = math.sqrt(error @ error)
-        largest = float(np.abs(error).max())
-        if self.initial_error is None:
-            self.initial_error = largest
-        self.itae += t * norm * self.ctrl_dt
-        self.excess += float(np.maximum(magnitude / self.limits - 1.0, 0.0).sum()) * self.ctrl_dt
-        if self.initial_error > 0 and largest > 0.02 * self.initial_error:
-            self.last_unsettled = t + self.ctrl_dt
-        if self.cone is not None and t >= 0.5:  # after the first 0.5 s (the paper's Fig. 19 start-up)
-            self.tracking_peak = max(self.tracking_peak, norm)
+    @property
+    def periods(self) -> int:
+        return int(self.figures[kernels.PERIODS])
+
+    @property
+    def itae(self) -> float:
+        """integral of t |e| dt, rad s^2"""
+        return float(self.figures[kernels.ITAE])
+
+    @property
+    def excess(self) -> float:
+        """integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s"""
+        return float(self.figures[kernels.EXCESS])
 
     def summary(self) -> ControlFigures:
         """The control figures of the run."""
         n = max(self.periods, 1)
-        displaced = (self.initial_error or 0.0) >= 1e-3
-        settled = displaced and self.last_unsettled < self.periods * self.ctrl_dt - 1e-9
+        figures = self.figures
+        initial_error, last_unsettled = figures[kernels.INITIAL_ERROR], float(figures[kernels.LAST_UNSETTLED])
+        displaced = bool(initial_error >= 1e-3)  # nan (no period ran): False
+        settled = displaced and last_unsettled < self.periods * self.ctrl_dt - 1e-9
         return ControlFigures(
             mode=self.mode,
             lqr_design=self.gains.design,
@@ -459,7 +542,7 @@ class PlatformController:
             lqr_spectral_radius=self.gains.spectral_radius,
             itae_rad_s2=self.itae,
             # to 2 % of the initial displacement; None without one of at least 1 mrad, or not settled by the end
-            settling_time_s=self.last_unsettled if settled else None,
+            settling_time_s=last_unsettled if settled else None,
             settled=settled if displaced else None,  # nothing to settle from: unmeasured, not False
             settling_reason=None
             if settled
@@ -471,7 +554,7 @@ class PlatformController:
             max_abs_torque_nm={a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
             saturation_fraction={a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
             # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
-            tracking_error_rel=self.tracking_peak / self.cone[0] if self.cone is not None else None,
+            tracking_error_rel=float(figures[kernels.TRACKING_PEAK]) / self.cone[0] if self.cone is not None else None,
             state_source=self.state_source,
             estimation_rms_error_rad=self._estimation_error(),
         )

@@ -92,9 +92,10 @@ def _timed(call, clock):
 
     def timed(*args, **kwargs):
         start = now()
-        call(*args, **kwargs)
+        result = call(*args, **kwargs)
         clock.seconds += now() - start
         clock.calls += 1
+        return result
 
     return timed
 
@@ -106,8 +107,8 @@ def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
     from gyromj.assembly import assemble
     from gyromj.mcaplog import LogOptions, McapLog
     from gyromj.model import build
-    from gyromj.simulate import check_physics
     from gyromj.simulate import loop as run_loop
+    from gyromj.simulate import new_fatal_warning
 
     scene = build(s)
     log = McapLog(scene, LogOptions(log_path, force=True)) if log_path else None
@@ -120,7 +121,7 @@ def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
         s.duration,
         forward=_timed(mujoco.mj_forward, forward),
         step=_timed(mujoco.mj_step, step),
-        check=_timed(check_physics, check),
+        check=_timed(new_fatal_warning, check),
     )
     if log is not None:
         log.close()
@@ -295,6 +296,13 @@ def main(argv: list[str] | None = None) -> int:
         share = engine / best["control period in all"]
         figures["engine_share_of_control_period"] = share
         print(f"  the engine's share of the period (on the run's own trajectory): {100 * share:.1f} %")
+        # the bare engine steps the scene at rest; the same steps on the run's trajectory cost more (the
+        # constraint solver iterates, the forward pass a period is extra): the ceiling of any loop of ours
+        bare_us = 1e6 * figures["bare engine"]["wall_s"] / (steps / s.steps_per_control)
+        ceiling = bare_us / engine
+        figures["engine_on_trajectory_ratio_to_bare"] = ceiling
+        print(f"  the engine alone on the run's trajectory, against the bare engine: {ceiling:.3f} "
+              "(the most a loop could reach with no Python at all)")  # fmt: skip
     if args.user_run:
         user_s = load(args.scenario, [*args.set, f"duration={args.user_run!r}"])
         old_step = load(args.scenario, [*args.set, f"duration={args.user_run!r}", "sim.timestep=1e-4"])

@@ -23,6 +23,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from gyromj import kernels
 from gyromj.model import Scene
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import RoadProfile
@@ -55,7 +56,12 @@ class RoadDriver:
         self.speed = s.vehicle.speed
         self.profile = RoadProfile.of(s)
         self.flat = s.road.profile == "flat"
-        self.sides = self.side.tolist()
+        # an ISO road moves its followers in one compiled call (gyromj.kernels.road_followers)
+        self.iso = s.road.profile == "iso8608"
+        if self.iso:
+            p = self.profile
+            self.left = self.side > 0
+            self.grid = (p.front_axle_x, p.spacing, float(s.road.fade_in), p.grid[0], p.grid[1])
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
         """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
@@ -64,12 +70,9 @@ class RoadDriver:
 
     def before_step(self, data: mujoco.MjData) -> None:
         xpos, travelled = data.xpos, self.speed * data.time
-        if not self.flat:  # the random road past its fade-in, in plain floats (RoadProfile.heights_past_fade)
-            wheels = xpos[self.wheels, :2].tolist()
-            heights = self.profile.heights_past_fade([travelled + x for x, _ in wheels], self.sides)
-            if heights is not None:
-                data.mocap_pos[self.mocap] = [(x, y, z) for (x, y), z in zip(wheels, heights)]
-                return
+        if self.iso:
+            kernels.road_followers(xpos, self.wheels, self.left, travelled, *self.grid, data.mocap_pos, self.mocap)
+            return
         pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
         if self.flat:
             pos[:, 2] = 0.0
@@ -99,8 +102,7 @@ class Peaks:
         self.reference = np.array([0.0 if j in gimbal else data.qpos[a] for j, a in zip(self.joints, self.qadr)])
 
     def after_step(self, data: mujoco.MjData) -> None:
-        np.maximum(self.angle, np.abs(data.qpos[self.qadr] - self.reference), out=self.angle)
-        np.maximum(self.torque, np.abs(data.actuator_force), out=self.torque)
+        kernels.running_peaks(data.qpos, self.qadr, self.reference, self.angle, data.actuator_force, self.torque)
 
     def summary(self) -> PeakFigures:
         return PeakFigures(

@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 from foxglove import messages as fm
+from gyromj import kernels
 from gyromj.model import Scene, sensor_slice
 from gyromj.names import GYRO_GIMBALS, OPERATING_POINT
 from gyromj.road import RoadProfile
@@ -144,19 +145,66 @@ class TransformTree:
                 )
             )
 
-    def snapshot(self, d: mujoco.MjData) -> Snapshot:
-        """The raw values the transforms need, copied (cheap; the poses are computed later)."""
-        return Snapshot(
+        # A snapshot as one row of numbers (record, unpack): time, xpos, xquat, xmat, the rotors' and the
+        # gimbals' angles, the platform's attitude, the reference's angles, the mounts' ends.
+        nbody = m.nbody
+        self.q_index = np.array([a for _, _, a, _ in self.rotors] + self.gimbal_adr)
+        self.sites = self.mount_sites.reshape(-1)
+        sizes = {
+            "time": 1,
+            "xpos": 3 * nbody,
+            "xquat": 4 * nbody,
+            "xmat": 9 * nbody,
+            "q": len(self.q_index),
+            "attitude": 4,
+            "reference": 3,
+            "mount_ends": 3 * len(self.sites),
+        }
+        self.layout, start = {}, 0
+        for key, n in sizes.items():
+            self.layout[key] = slice(start, start + n)
+            start += n
+        self.width = start
+
+    def record(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
+        """A snapshot's raw values into rows[i] (one compiled copy; the poses are computed later)."""
+        kernels.transform_row(
             d.time,
-            d.xpos.copy(),
-            d.xquat.copy(),
-            d.xmat.copy(),
-            [float(d.qpos[a]) for _, _, a, _ in self.rotors],
-            [float(d.qpos[a]) for a in self.gimbal_adr],
-            d.sensordata[self.attitude].copy(),
-            self.scene.control.reference[:3].copy(),
-            d.site_xpos[self.mount_sites],
+            d.xpos,
+            d.xquat,
+            d.xmat,
+            d.qpos,
+            self.q_index,
+            d.sensordata,
+            self.attitude.start,
+            self.scene.control.reference,
+            d.site_xpos,
+            self.sites,
+            rows,
+            i,
         )
+
+    def unpack(self, row: np.ndarray) -> Snapshot:
+        """The snapshot a recorded row holds."""
+        sl, nbody, rotors = self.layout, len(self.names), len(self.rotors)
+        q = row[sl["q"]].tolist()
+        return Snapshot(
+            float(row[0]),
+            row[sl["xpos"]].reshape(nbody, 3),
+            row[sl["xquat"]].reshape(nbody, 4),
+            row[sl["xmat"]].reshape(nbody, 9),
+            q[:rotors],
+            q[rotors:],
+            row[sl["attitude"]],
+            row[sl["reference"]],
+            row[sl["mount_ends"]].reshape(len(self.mounts), 2, 3),
+        )
+
+    def snapshot(self, d: mujoco.MjData) -> Snapshot:
+        """The raw values the transforms need, copied."""
+        rows = np.empty((1, self.width))
+        self.record(d, rows, 0)
+        return self.unpack(rows[0])
 
     def frames(self, snap: Snapshot) -> list[tuple[str, str, list[float], list[float]]]:
         """(parent, child, translation, quaternion [w, x, y, z]) for every frame of a snapshot."""

@@ -117,8 +117,10 @@ class _Writer:
         scene_channel.log(scene_update(scene, t0), log_time=t0)
         magnified_channel.log(magnified_scene_update(scene, t0, setup["magnification"]), log_time=t0)
 
-    def write_block(self, rows: np.ndarray, snaps: list) -> None:
-        """Encode and write one block in time order, ending a chunk every FLUSH_EVERY_S."""
+    def write_block(self, rows: np.ndarray, tf_rows: np.ndarray) -> None:
+        """Encode and write one block (the signals' rows, the transforms' rows) in time order, ending a chunk
+        every FLUSH_EVERY_S."""
+        snaps = [self.tree.unpack(row) for row in tf_rows]
         payloads = {}
         if len(rows):
             columns = self.signals.columns(rows)
@@ -233,8 +235,10 @@ class McapLog:
         self.tree = TransformTree(scene)
         self.rows = np.empty((BLOCK_ROWS, self.signals.width))
         self.filled = 0
-        self.tf_snaps: list = []
+        self.tf_rows = np.empty((BLOCK_TF, self.tree.width))
+        self.tf_filled = 0
         self.count = 0
+        self.next_due = 0  # the next period that logs signals or transforms
         self.closed = False
         setup = {
             "model": scene.model,
@@ -312,13 +316,18 @@ class McapLog:
 
     def before_step(self, d: mujoco.MjData) -> None:
         """Copy this control period's raw values; the writer process encodes and writes them."""
-        if self.count % self.signal_every == 0:
+        count = self.count
+        self.count = count + 1
+        if count < self.next_due:  # (most periods: nothing is due)
+            return
+        if count % self.signal_every == 0:
             self.signals.gather(d, self.rows[self.filled])
             self.filled += 1
-        if self.count % self.tf_every == 0:
-            self.tf_snaps.append(self.tree.snapshot(d))
-        self.count += 1
-        if self.filled == len(self.rows) or len(self.tf_snaps) >= BLOCK_TF:
+        if count % self.tf_every == 0:
+            self.tree.record(d, self.tf_rows, self.tf_filled)
+            self.tf_filled += 1
+        self.next_due = min(-(-self.count // every) * every for every in (self.signal_every, self.tf_every))
+        if self.filled == len(self.rows) or self.tf_filled == BLOCK_TF:
             self._hand_over()
 
     def __call__(self, scene: Scene, d: mujoco.MjData) -> None:
@@ -328,13 +337,16 @@ class McapLog:
         if self.conn.poll():  # between ready and closed the writer speaks only to report a failure
             self._expect("nothing")
         try:
-            self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))  # waits if it lags
+            self.conn.send(("block", self._block()))  # waits if it lags
         except (BrokenPipeError, ConnectionError):
             self.closed = True
             self.claim.release()
             raise OutputWriteError(f"the log {self.writing} could not be written: the writer process ended") from None
-        self.filled = 0
-        self.tf_snaps = []
+        self.filled = self.tf_filled = 0
+
+    def _block(self) -> tuple[np.ndarray, np.ndarray]:
+        """The signals' and the transforms' rows gathered since the last hand-over (copies)."""
+        return self.rows[: self.filled].copy(), self.tf_rows[: self.tf_filled].copy()
 
     def close(self, summary: dict[str, Any] | None = None, state: str = "complete") -> None:
         """Write what is left and the summary (as metadata ``gyromj.summary``), then close the file;
@@ -343,8 +355,8 @@ class McapLog:
             return
         self.closed = True
         try:
-            if self.filled or self.tf_snaps:
-                self.conn.send(("block", (self.rows[: self.filled].copy(), self.tf_snaps)))
+            if self.filled or self.tf_filled:
+                self.conn.send(("block", self._block()))
             record = {k: json.dumps(v) for k, v in summary.items()} if summary is not None else None
             self.conn.send(("close", record))
             self._expect("closed")

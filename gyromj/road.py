@@ -22,8 +22,6 @@ coefficient at wavenumber n is c(n): equal at long waves, independent at short o
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from gyromj.parameters import Road, iso8608_gd0
@@ -70,8 +68,6 @@ class RoadProfile:
         if road.profile == "iso8608":
             self.grid = iso8608_tracks(road, seed, track)
             self.spacing = road.length / self.grid.shape[1]
-            # each track's heights as a memoryview: indexing one gives a float without numpy's scalar
-            self.tracks = {1.0: memoryview(self.grid[0]), -1.0: memoryview(self.grid[1])}
 
     @classmethod
     def of(cls, scenario) -> RoadProfile:
@@ -101,28 +97,6 @@ class RoadProfile:
         elif road.fade_in == 0:
             z = np.where(s >= self.front_axle_x, z, 0.0)
         return z
-
-    def heights_past_fade(self, s: list[float], side: list[float]) -> list[float] | None:
-        """``height(s, side)`` for a few points in plain floats, bit for bit (the same operations in the
-        same order as :meth:`sample`), where it is only the ISO profile's interpolation: an ``iso8608``
-        road past its fade-in. None elsewhere (use :meth:`height`). For the run loop, where numpy's
-        per-call cost on four points outweighs the arithmetic (gyromj bench --breakdown: RoadDriver)."""
-        road = self.road
-        if road.profile != "iso8608" or not road.fade_in > 0:
-            return None
-        start, spacing = self.front_axle_x, self.spacing
-        if min(s) - start < road.fade_in:
-            return None
-        count, tracks, floor = len(self.tracks[1.0]), self.tracks, math.floor
-        out = []
-        for x, which in zip(s, side):
-            position = (x - start) / spacing
-            i0 = floor(position)
-            frac = position - i0
-            track = tracks[1.0 if which > 0 else -1.0]
-            z0 = track[i0 % count]
-            out.append(z0 + frac * (track[(i0 + 1) % count] - z0))
-        return out
 
     def sample(self, distance: np.ndarray, side: np.ndarray) -> np.ndarray:
         """The ISO profile at ``distance`` [m] from its origin (periodic), linear between grid points."""

@@ -19,6 +19,7 @@ valid; the model's masses are restored when the run ends (``close``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -98,6 +99,7 @@ class Salvo:
         self.qadr = {n: int(m.joint(f"{n}_rail").qposadr[0]) for n in MISSILES}
         self.latch = {n: m.equality(f"{n}_latch").id for n in MISSILES}
         self.rail_guide = m.body("rail_guide").id
+        self.idle_until = -math.inf  # before_step does nothing before this time (set as it goes)
         self.saved = {
             "body_mass": m.body_mass.copy(),
             "body_inertia": m.body_inertia.copy(),
@@ -116,6 +118,8 @@ class Salvo:
         return ms.thrust
 
     def before_step(self, d: mujoco.MjData) -> None:
+        if d.time < self.idle_until:  # nothing on a rail, no blast, no latch due: nothing to do
+            return
         m, ms = self.model, self.ms
         for launch in self.launches:
             name = launch.missile
@@ -137,17 +141,25 @@ class Salvo:
             interaction = d.cfrc_int[body, 3:]  # force of the rail guide on the missile (world axes)
             normal = interaction - (interaction @ axis) * axis
             m.dof_frictionloss[self.dof[name]] = ms.rail_friction * float(np.linalg.norm(normal))
-        self._blast(d)
+        if not self._blast(d) and all(launch.state != "on_rail" for launch in self.launches):
+            # until the next latch is due (the release test's own numbers), nothing changes; the blast's
+            # windows, once passed, stay passed
+            self.idle_until = min(
+                (lh.release_time - 1e-9 for lh in self.launches if lh.state == "latched"), default=math.inf
+            )
 
-    def _blast(self, d: mujoco.MjData) -> None:
+    def _blast(self, d: mujoco.MjData) -> bool:
+        """The blasts of the launches in their blast window on the rail guide; whether there was one."""
         ms = self.ms
         d.xfrc_applied[self.rail_guide] = 0.0
         if ms.blast_fraction <= 0:
-            return
+            return False
+        blasting = False
         for launch in self.launches:
             since = d.time - launch.release_time
             if launch.state == "latched" or not 0 <= since < ms.blast_duration:
                 continue
+            blasting = True
             body = self.body[launch.missile]
             axis = d.xmat[body].reshape(3, 3)[:, 0]
             force = -ms.blast_fraction * self.thrust(since + 0.5 * self.dt) * axis
@@ -156,6 +168,7 @@ class Salvo:
             arm = rear - d.xipos[self.rail_guide]
             d.xfrc_applied[self.rail_guide, :3] += force
             d.xfrc_applied[self.rail_guide, 3:] += np.cross(arm, force)
+        return blasting
 
     def _leave(self, d: mujoco.MjData, launch: Launch) -> None:
         name = launch.missile

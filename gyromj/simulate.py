@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from gyromj import kernels
 from gyromj.errors import PhysicsError
 from gyromj.model import Scene
 from gyromj.summary import RunSummary
@@ -48,19 +49,22 @@ class RunResult:
         return self.summary.interrupted
 
 
-def check_physics(model: mujoco.MjModel, data: mujoco.MjData, seen: np.ndarray, t_before: float) -> None:
-    """Raise PhysicsError if a fatal MuJoCo warning was raised since the last check, or the state is not
-    finite. (MuJoCo resets the state on a bad acceleration, so the warning counter is what tells.)"""
-    counts = data.warning.number
-    if (counts[FATAL_WARNINGS] > seen[FATAL_WARNINGS]).any():
-        w = int(next(w for w in FATAL_WARNINGS if counts[w] > seen[w]))
-        raise PhysicsError(
+def new_fatal_warning(counts: np.ndarray, seen: np.ndarray, qvel: np.ndarray) -> int:
+    """The divergence check of a control period: the first fatal MuJoCo warning raised since ``seen`` (its
+    number), -2 if the velocities are not finite, -1 if neither. (MuJoCo resets the state on a bad
+    acceleration, so the warning counter is what tells.) counts, qvel: the data's own arrays."""
+    return kernels.new_fatal_warning(counts, seen, FATAL_WARNINGS, qvel)
+
+
+def divergence(data: mujoco.MjData, warning: int, t_before: float) -> PhysicsError:
+    """The error of a failed divergence check (warning: what new_fatal_warning returned)."""
+    if warning >= 0:
+        return PhysicsError(
             f"physics diverged in the control period starting at t = {t_before:.4f} s: MuJoCo warning "
-            f"{mujoco.mjtWarning(w).name} (info {data.warning[w].lastinfo})",
+            f"{mujoco.mjtWarning(warning).name} (info {data.warning[warning].lastinfo})",
             t_before,
         )
-    if not np.isfinite(data.qvel).all():
-        raise PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
+    return PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
 
 
 def loop(
@@ -72,7 +76,7 @@ def loop(
     *,
     forward: Callable = mujoco.mj_forward,
     step: Callable = mujoco.mj_step,
-    check: Callable = check_physics,
+    check: Callable = new_fatal_warning,
 ) -> RunSummary:
     """Run ``duration`` seconds of simulated time from ``data`` and return the summary of the components'
     parts. stop(): polled once per control period; a True ends the run early (marked ``interrupted``).
@@ -88,7 +92,8 @@ def loop(
         return [getattr(c, name) for c in components if callable(getattr(c, name, None))]
 
     before, after = hooks("before_step"), hooks("after_step")
-    seen = data.warning.number.copy()
+    counts, qvel = data.warning.number, data.qvel  # views of the data's arrays, read each period
+    seen = counts.copy()
     interrupted = False
     try:
         for start in hooks("start"):
@@ -103,7 +108,9 @@ def loop(
                 call(data)
             t_before = data.time
             step(m, data, nstep=steps)
-            check(m, data, seen, t_before)
+            warning = check(counts, seen, qvel)
+            if warning != -1:
+                raise divergence(data, warning, t_before)
             for call in after:
                 call(data)
         wall = time.perf_counter() - wall_start

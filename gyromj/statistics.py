@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 from scipy import signal
 
+from gyromj import kernels
 from gyromj.model import Scene, sensor_slice
 from gyromj.rotations import quat_to_euler
 from gyromj.summary import Part
@@ -45,7 +46,7 @@ BLOCK = 250  # control periods gathered before a block is processed (vectorised)
 class Blocked:
     """An observer that copies a few values per control period into a row and processes full blocks.
 
-    Subclasses define ``gather(d, row)`` (cheap: a few slices) and ``process(rows)`` (vectorised);
+    Subclasses define ``gather(d, rows, i)`` (cheap: one compiled copy into rows[i]) and ``process(rows)`` (vectorised);
     ``flush()`` processes what is left (called before the summary)."""
 
     width = 0
@@ -55,7 +56,7 @@ class Blocked:
         self.filled = 0
 
     def before_step(self, d: mujoco.MjData) -> None:
-        self.gather(d, self.rows[self.filled])
+        self.gather(d, self.rows, self.filled)
         self.filled += 1
         if self.filled == BLOCK:
             self.flush()
@@ -65,7 +66,7 @@ class Blocked:
             self.process(self.rows[: self.filled])
             self.filled = 0
 
-    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
+    def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         raise NotImplementedError
 
     def process(self, rows: np.ndarray) -> None:
@@ -105,9 +106,8 @@ class LauncherVibration(Blocked):
         """The low-pass must lie below half the sampling (control) rate; otherwise the run reports none."""
         return s.study.accel_lowpass < 0.5 / s.sim.ctrl_dt
 
-    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
-        row[0] = d.time
-        row[1:] = d.sensordata[self.index]
+    def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
+        kernels.timed_row(d.time, d.sensordata, self.index, rows, i)
 
     def process(self, rows: np.ndarray) -> None:
         t, rate = rows[:, 0], rows[:, 1:]
@@ -249,12 +249,17 @@ class Stabilisation(Blocked):
         """The pedestal's attitude at the operating point: its angles are reported from it."""
         self.pedestal_start = quat_to_euler(data.sensordata[self.pedestal_quat][None, :])[0, :2]
 
-    def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
-        sd = d.sensordata
-        row[:8] = sd[self.sensor_index]
-        row[8:11] = self.scene.control.reference[:3]
-        row[11:17] = sd[self.gyro_index]
-        row[17:] = d.site_xmat[self.sites].reshape(18)
+    def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
+        kernels.stabilisation_row(
+            d.sensordata,
+            self.sensor_index,
+            self.scene.control.reference,
+            self.gyro_index,
+            d.site_xmat,
+            self.sites,
+            rows,
+            i,
+        )
 
     def process(self, rows: np.ndarray) -> None:
         n = len(rows)

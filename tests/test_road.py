@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
+from gyromj import kernels
 from gyromj.components import RoadDriver
 from gyromj.parameters import iso8608_gd0
 from gyromj.road import RoadProfile, coherence, iso8608_psd
@@ -143,14 +144,24 @@ def test_bad_road_settings_name_the_field():
         scenario("road.profile='cobbles'")
 
 
-def test_the_run_loops_plain_float_heights_equal_the_vectorised_ones_bit_for_bit():
-    # RoadDriver reads the random road past its fade-in in plain floats (half the cost at four
-    # wheels); the same operations in the same order give the same doubles, not merely close ones
-    profile = RoadProfile.of(scenario(name="battlefield"))
+@pytest.mark.parametrize("fade_in", [5.0, 0.0])
+def test_the_run_loops_compiled_road_equals_the_vectorised_profile_bit_for_bit(fade_in):
+    # RoadDriver moves the followers in one compiled call (gyromj.kernels.road_followers); the same
+    # operations in the same order give the same doubles, not merely close ones: before the road starts,
+    # in its fade-in, past it and past the profile's period
+    profile = RoadProfile.of(scenario(f"road.fade_in={fade_in}", name="battlefield"))
     rng = np.random.default_rng(3)
-    start = profile.front_axle_x + profile.road.fade_in
-    for _ in range(200):
-        s = (start + rng.uniform(0.0, 3 * profile.road.length, 4)).tolist()  # past the period too
-        side = [1.0, -1.0, 1.0, -1.0]
-        assert profile.heights_past_fade(s, side) == profile.height(np.array(s), np.array(side)).tolist()
-    assert profile.heights_past_fade([start - 1e-3, start, start, start], side) is None  # inside the fade
+    wheels, mocap = np.arange(4), np.array([2, 0, 3, 1])
+    side = np.array([1.0, -1.0, 1.0, -1.0])
+    for spread in (2.0, 10.0, 3 * profile.road.length):
+        for _ in range(200):
+            xpos = np.zeros((4, 3))
+            xpos[:, 0] = profile.front_axle_x - 1.0 + rng.uniform(0.0, spread, 4)
+            xpos[:, 1] = rng.normal(size=4)
+            travelled = rng.uniform(0.0, 2.0)
+            moved = np.full((4, 3), np.nan)
+            kernels.road_followers(xpos, wheels, side > 0, travelled, profile.front_axle_x, profile.spacing,
+                                   fade_in, profile.grid[0], profile.grid[1], moved, mocap)  # fmt: skip
+            expected = profile.height(travelled + xpos[:, 0], side)
+            assert moved[mocap, 2].tolist() == expected.tolist()
+            assert moved[mocap, :2].tolist() == xpos[:, :2].tolist()

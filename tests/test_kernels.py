@@ -1,0 +1,178 @@
+"""The compiled control period (gyromj.kernels): the same doubles as the MuJoCo and numpy computations
+they stand for, the controller's running figures against closed forms, and the same run with the compiler
+off (NUMBA_DISABLE_JIT=1: the kernels as plain Python)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from gyromj import kernels
+from gyromj.controllers.feedback import NOISE_BLOCK, PlatformController
+from gyromj.foxscene import TransformTree
+from gyromj.model import build
+from gyromj.rotations import euler
+from gyromj.simulate import new_fatal_warning
+
+from helpers import scenario
+
+
+def test_the_base_rotation_and_the_euler_angles_are_mujocos_and_the_projects_bit_for_bit():
+    rng = np.random.default_rng(0)
+    inverse, expected, got = np.empty(4), np.empty(3), np.empty(3)
+    quats = [rng.normal(size=4) for _ in range(3000)] + [np.array([1.0, 0, 0, 0]), np.array([-1.0, 0, 0, 0])]
+    for q in quats:
+        q = q / np.linalg.norm(q)
+        for v in (rng.normal(size=3), np.zeros(3)):  # (MuJoCo's own branch for a zero vector)
+            mujoco.mju_negQuat(inverse, q)
+            mujoco.mju_rotVecQuat(expected, v, inverse)
+            kernels.rotate_by_inverse(got, v, q)
+            assert got.tolist() == expected.tolist()
+        assert kernels.euler(*q.tolist()) == euler(*q.tolist())
+
+
+def test_the_command_is_the_feedforward_plus_minus_k_times_the_error_bit_for_bit():
+    rng = np.random.default_rng(1)
+    K = rng.normal(size=(7, 14))
+    motor_dofs, motor_ids = np.array([3, 1, 4, 0, 5, 9, 2]), np.array([8, 7, 6, 5, 4, 3, 2])
+    for switches in ([1, 1, 1, 0], [1, 0, 1, 0], [0, 0, 1, 0], [1, 1, 0, 0]):
+        for _ in range(200):
+            qfrc, friction, th = rng.normal(size=10), rng.uniform(0, 1, 7), np.tanh(rng.normal(size=7))
+            x, x_p = rng.normal(size=14), rng.normal(size=14) * 0.1
+            u_p, u_k, ctrl = np.empty(7), np.empty(7), np.full(9, np.nan)
+            kernels.command(
+                qfrc,
+                motor_dofs,
+                friction,
+                th,
+                np.ascontiguousarray(-K),
+                x,
+                x_p,
+                np.array(switches, bool),
+                u_p,
+                u_k,
+                ctrl,
+                motor_ids,
+                0.0,
+                1e-3,
+                np.ones(7),
+                np.arange(3),
+                np.zeros(6),
+                np.zeros(7),
+                np.zeros(7),
+            )
+            feedforward = qfrc[motor_dofs] + friction * th if switches[1] else qfrc[motor_dofs]
+            expected_p = feedforward if switches[0] else np.zeros(7)
+            expected_k = -K @ (x - x_p) if switches[2] else np.zeros(7)
+            assert u_p.tolist() == expected_p.tolist() and u_k.tolist() == expected_k.tolist()
+            assert ctrl[motor_ids].tolist() == (expected_p + expected_k).tolist()
+            assert np.isnan(ctrl[:2]).all()  # the others untouched
+
+
+def test_the_running_figures_meet_their_closed_forms():
+    # an attitude error e(t) = e0 exp(-t / tau) along one axis, a command of twice the limit on one motor
+    e0, tau, dt, periods = 0.01, 0.05, 1e-3, 1000
+    limits = np.full(7, 2.0)
+    figures, peak, saturated = np.zeros(6), np.zeros(7), np.zeros(7)
+    figures[kernels.INITIAL_ERROR] = np.nan
+    u_p, u_k = np.zeros(7), np.zeros(7)
+    x, x_p = np.zeros(14), np.zeros(14)
+    for n in range(periods):
+        t = n * dt
+        x[1] = e0 * math.exp(-t / tau)
+        u_p[3] = 4.0 if n < 100 else 0.5
+        kernels.account(t, dt, True, u_p, u_k, limits, x, x_p, np.arange(3), figures, peak, saturated)
+    assert figures[kernels.PERIODS] == periods
+    assert figures[kernels.INITIAL_ERROR] == e0
+    # the last period above 2 % of e0 starts at tau ln 50 (s), rounded down to a period; it counts to its end
+    assert figures[kernels.LAST_UNSETTLED] == pytest.approx(math.floor(tau * math.log(50) / dt) * dt + dt, abs=1e-12)
+    # ITAE: the sum of t e dt, against the integral of t e0 exp(-t/tau) over 1 s (left sums: O(dt) relative)
+    integral = e0 * tau**2 * (1 - (1 + 1 / tau) * math.exp(-1 / tau))
+    assert figures[kernels.ITAE] == pytest.approx(integral, rel=dt / tau)
+    assert figures[kernels.EXCESS] == pytest.approx(100 * dt * (4.0 / 2.0 - 1.0), rel=1e-12)  # 100 periods at 2x
+    assert saturated.tolist() == [0, 0, 0, 100, 0, 0, 0] and peak[3] == 4.0
+    assert figures[kernels.TRACKING_PEAK] == pytest.approx(e0 * math.exp(-0.5 / tau), rel=1e-12)  # from 0.5 s on
+
+
+def test_the_ideal_sensor_noise_is_the_generators_stream_one_draw_a_period():
+    # drawn NOISE_BLOCK periods at a time, it must be what Generator.normal gives one period at a time
+    for angle, rate in ((2e-5, 2e-4), (2e-5, 0.0), (0.0, 2e-4)):
+        clean = PlatformController(build(scenario("control.angle_noise=0", "control.rate_noise=0", name="release")))
+        noisy = PlatformController(
+            build(scenario(f"control.angle_noise={angle}", f"control.rate_noise={rate}", name="release"))
+        )
+        d = clean.scene.make_data()
+        reference = np.random.default_rng(noisy.scene.scenario.seed + 1)
+        for _ in range(NOISE_BLOCK + 30):
+            added = noisy.measured_state(d) - clean.measured_state(d)
+            expected = np.zeros(14)
+            if angle:
+                expected[:7] = reference.normal(0.0, angle, 7)
+            if rate:
+                expected[7:] = reference.normal(0.0, rate, 7)
+            # x + n - x is n to the rounding of the sum: within one ulp of x (rad, rad/s)
+            assert np.abs(added - expected).max() <= 1e-15
+
+
+def test_the_divergence_check_names_the_first_fatal_warning_or_a_non_finite_state():
+    seen = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=np.int32)
+    counts, qvel = seen.copy(), np.zeros(5)
+    assert new_fatal_warning(counts, seen, qvel) == -1
+    counts[mujoco.mjtWarning.mjWARN_CONTACTFULL] = 3  # not fatal
+    assert new_fatal_warning(counts, seen, qvel) == -1
+    qvel[2] = np.nan
+    assert new_fatal_warning(counts, seen, qvel) == -2
+    counts[mujoco.mjtWarning.mjWARN_BADQACC] = 1
+    assert new_fatal_warning(counts, seen, qvel) == mujoco.mjtWarning.mjWARN_BADQACC
+
+
+def test_a_transform_snapshot_holds_the_datas_own_values():
+    scene = build(scenario(name="battlefield"))
+    d = scene.make_data()
+    mujoco.mj_step(scene.model, d, nstep=30)
+    mujoco.mj_forward(scene.model, d)
+    scene.control.reference[:] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    tree = TransformTree(scene)
+    snap = tree.snapshot(d)
+    assert snap.time == d.time
+    for got, expected in ((snap.xpos, d.xpos), (snap.xquat, d.xquat), (snap.xmat, d.xmat)):
+        assert got.tolist() == expected.tolist()
+    assert snap.spin == [float(d.qpos[a]) for _, _, a, _ in tree.rotors]
+    assert snap.gimbals == [float(d.qpos[a]) for a in tree.gimbal_adr]
+    assert snap.platform_quat.tolist() == d.sensordata[tree.attitude].tolist()
+    assert snap.reference.tolist() == [0.1, 0.2, 0.3]
+    assert snap.mount_ends.tolist() == d.site_xpos[tree.mount_sites].tolist()
+
+
+def test_the_compiled_run_equals_the_same_code_as_plain_python(tmp_path):
+    # NUMBA_DISABLE_JIT=1 runs the kernels as the Python they are written in: the same figures, bit for bit
+    # (a compiler that reordered or fused an operation would show here)
+    summaries = {}
+    for jit in ("0", "1"):
+        out = tmp_path / f"jit{jit}.json"
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
+        args = [
+            "run",
+            "battlefield",
+            "--duration",
+            "0.6",
+            "--no-log",
+            "--set",
+            "study.control_off_baseline=false",
+            "--set",
+            "road.fade_in=2",
+            "--summary-json",
+            str(out),
+        ]
+        subprocess.run([sys.executable, "-m", "gyromj", *args], check=True, cwd=tmp_path, env=env, capture_output=True)
+        summaries[jit] = json.loads(out.read_text())
+    for key in ("wall_time_s", "realtime_factor"):  # wall clock
+        summaries["0"].pop(key), summaries["1"].pop(key)
+    assert summaries["0"] == summaries["1"]
