@@ -61,6 +61,13 @@ def rotate_by_inverse(out: np.ndarray, v: np.ndarray, q: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def copy(source: np.ndarray, target: np.ndarray) -> None:
+    """target[:] = source, element by element (1-d)."""
+    for i in range(source.shape[0]):
+        target[i] = source[i]
+
+
+@njit(cache=True)
 def ideal_state(
     sd: np.ndarray,
     direct_sensor: np.ndarray,
@@ -135,11 +142,11 @@ def feedforward_inputs(
     quaternion, rate gyro and angular acceleration (world axes, turned here into the base's) in sd;
     desired_at: the platform's qpos and dof addresses, then the gyros'. tanh_arg: each motor joint's
     desired rate over friction_velocity (the friction feedforward's argument)."""
-    ff_qpos[:] = qpos
-    ff_qvel[:] = qvel
-    ff_qacc[:] = qacc
-    ff_mocap_pos[:, :] = mocap_pos
-    ff_mocap_quat[:, :] = mocap_quat
+    copy(qpos, ff_qpos)
+    copy(qvel, ff_qvel)
+    copy(qacc, ff_qacc)
+    copy(mocap_pos.ravel(), ff_mocap_pos.ravel())
+    copy(mocap_quat.ravel(), ff_mocap_quat.ravel())
     q, g, a = base_at[0], base_at[1], base_at[2]
     rotate_by_inverse(base_angacc, sd[a : a + 3], sd[q : q + 4])
     base = euler(sd[q], sd[q + 1], sd[q + 2], sd[q + 3])
@@ -260,7 +267,10 @@ def command(
             for k in range(n):
                 u_p[k] = u_p[k] + friction[k] * friction_tanh[k]
     if switches[2]:
-        u_k[:] = np.dot(minus_K, x - x_p)
+        error = np.empty(x.shape[0])
+        for i in range(x.shape[0]):
+            error[i] = x[i] - x_p[i]
+        copy(np.dot(minus_K, error), u_k)
     for k in range(n):
         ctrl[motor_ids[k]] = u_p[k] + u_k[k]
     account(t, dt, switches[3], u_p, u_k, limits, x, x_p, platform_x, figures, peak_command, saturated)
