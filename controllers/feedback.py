@@ -281,7 +281,8 @@ class PlatformController:
 
     def measured_state(self, d: mujoco.MjData) -> np.ndarray:
         """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors of
-        ``control.state_source`` (the ideal ones: gyromj.kernels.ideal_state, written into self.x)."""
+        ``control.state_source`` (the ideal ones: gyromj.kernels.ideal_state, into self.x, which the next
+        call overwrites)."""
         if d is not self.bound:
             self._bind(d)
         if self.sensors is not None:

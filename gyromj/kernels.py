@@ -7,8 +7,8 @@ the same floating-point operations in the same order as the numpy it replaced (`
 call), so a run's figures are the same bit for bit (tests/test_assembly.py against the recorded summaries,
 tests/test_kernels.py against the numpy). What numba would compute differently stays in numpy: ``tanh``
 (numpy's own vectorised one rounds differently from the C library's) and the cone's sin and cos. The
-road's fade-in takes the C library's cos, which numpy's matches on this project's machines (tests/test_kernels.py
-tells where it does not).
+road's fade-in takes the C library's cos, which numpy's matches on this project's machines
+(tests/test_road.py tells where it does not).
 
 Compiled once per machine and cached beside this file (``cache=True``); ``NUMBA_DISABLE_JIT=1`` runs the
 same code as plain Python.
