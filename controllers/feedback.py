@@ -151,8 +151,9 @@ class PlatformController:
         motor_dofs = np.array([m.joint(j).dofadr[0] for j in CORRECTION_MOTORS])
         self.friction = believed.model.dof_frictionloss[motor_dofs].copy() if s.control.friction_feedforward else None
         self.friction_velocity = s.control.friction_velocity
-        self.s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS])
-        self.s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS])
+        # (addresses as int64, the type gyromj.kernels are compiled for: MuJoCo's own are int32)
+        self.s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS], dtype=np.int64)
+        self.s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS], dtype=np.int64)
         # Motor k drives SUBSYSTEM_JOINTS[motor_joint[k]] (motor names are their joints' names).
         self.motor_joint = np.array([SUBSYSTEM_JOINTS.index(a) for a in CORRECTION_MOTORS])
 
@@ -248,7 +249,7 @@ class PlatformController:
         self.ff_platform_v = np.array([dofadr[j] for j in platform])
         self.ff_gyro_q = np.array([qadr[j] for j in gyros])
         self.ff_gyro_v = np.array([dofadr[j] for j in gyros])
-        self.motor_dofs = np.array([dofadr[j] for j in CORRECTION_MOTORS])  # motors are named as their joints
+        self.motor_dofs = np.array([dofadr[j] for j in CORRECTION_MOTORS], dtype=np.int64)  # named as their joints
         # the rotors at their commanded speed (the spin motors' speed loops hold it)
         self.spin_dofs = np.array([dofadr[j] for j in SPIN_JOINTS])
         self.spin_rates = np.array([s.gyro1.spin_rate, s.gyro2.spin_rate])

@@ -14,8 +14,9 @@ processes over 1. ``--long S`` compares the peak memory of a logged run of S sim
 seconds with one of 20 s (each in its own process). ``--breakdown`` adds where a logged control period's
 time goes: each run component (controller, road, salvo, statistics, peaks, the log's hand-off), the
 divergence check, the loop itself, and the engine, in runs of its own (timed hooks), after the table;
-and the engine alone on the run's trajectory against the bare engine at rest (timed beside it): the
-ceiling of any loop that steps this scene.
+and the engine alone on the run's trajectory against the bare engine at rest (best against best, the
+breakdown's runs alternating with more of the bare engine's): the ceiling of any loop that steps this
+scene.
 ``--user-run S`` times the run as a user starts it, ``gyromj run SCENARIO --duration S`` in a fresh process
 (its companions and log writers included), against the bare engine at the timestep of 1e-4 s (the
 default before ``gyromj accuracy`` chose one) over the same simulated time.
@@ -286,9 +287,10 @@ def main(argv: list[str] | None = None) -> int:
     figures["peak_memory_mb"] = peak
     print(f"peak memory of this process: {peak:.0f} MB")
     if args.breakdown:
-        with tempfile.TemporaryDirectory() as tmp:  # each beside a bare engine's run (this VM's speed wanders)
+        with tempfile.TemporaryDirectory() as tmp:  # alternating with bare engine runs (this VM's speed wanders)
             runs = [(bare(s), breakdown(s, Path(tmp) / "breakdown.mcap")) for _ in range(args.repeats)]
-        bare_wall, best = min(runs, key=lambda r: r[1]["control period in all"])
+        best = min((r[1] for r in runs), key=lambda r: r["control period in all"])
+        bare_wall = min([r[0] for r in runs] + cases["bare engine"])  # best against best, as the table
         figures["breakdown_us_per_control_period"] = best
         print(f"where a control period goes (logged, its own {args.repeats} run(s) with timed hooks, the best), "
               "us per period:")  # fmt: skip
@@ -298,14 +300,13 @@ def main(argv: list[str] | None = None) -> int:
         share = engine / best["control period in all"]
         figures["engine_share_of_control_period"] = share
         print(f"  the engine's share of the period (on the run's own trajectory): {100 * share:.1f} %")
-        # the bare engine steps the scene at rest (timed just before that run); the same steps on the run's
-        # trajectory cost more (the constraint solver iterates, the forward pass a period is extra): the
-        # ceiling of any loop of ours
+        # the bare engine steps the scene at rest; the same steps on the run's trajectory cost more (the
+        # constraint solver iterates, the forward pass a period is extra): the ceiling of any loop of ours
         bare_us = 1e6 * bare_wall / (steps / s.steps_per_control)
         ceiling = bare_us / engine
         figures["engine_on_trajectory_ratio_to_bare"] = ceiling
-        print(f"  the engine alone on the run's trajectory, against the bare engine: {ceiling:.3f} "
-              "(the most a loop could reach with no Python at all)")  # fmt: skip
+        print(f"  the engine alone on the run's trajectory runs at {ceiling:.3f}x the bare engine (best against "
+              "best: the most a loop could reach with no Python at all)")  # fmt: skip
     if args.user_run:
         user_s = load(args.scenario, [*args.set, f"duration={args.user_run!r}"])
         old_step = load(args.scenario, [*args.set, f"duration={args.user_run!r}", "sim.timestep=1e-4"])

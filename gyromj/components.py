@@ -50,18 +50,20 @@ class RoadDriver:
 
     def __init__(self, scene: Scene):
         m, s = scene.model, scene.scenario
-        self.mocap = np.array([m.body(f"road_{c}").mocapid[0] for c in CORNERS])
+        self.mocap = np.array([m.body(f"road_{c}").mocapid[0] for c in CORNERS], dtype=np.int64)  # (as compiled)
         self.wheels = np.array([m.body(f"wheel_{c}").id for c in CORNERS])
         self.side = np.array([1.0 if c[1] == "l" else -1.0 for c in CORNERS])
         self.speed = s.vehicle.speed
         self.profile = RoadProfile.of(s)
-        self.flat = s.road.profile == "flat"
-        # an ISO road moves its followers in one compiled call (gyromj.kernels.road_followers)
-        self.iso = s.road.profile == "iso8608"
-        if self.iso:
+        # an ISO road moves its followers in one compiled call (gyromj.kernels.road_followers), and so does a
+        # flat one (a track of zeros); the bump and the washboard take numpy's cos and sin
+        self.compiled = s.road.profile in ("iso8608", "flat")
+        self.left = self.side > 0
+        if s.road.profile == "iso8608":
             p = self.profile
-            self.left = self.side > 0
             self.grid = (p.front_axle_x, p.spacing, float(s.road.fade_in), p.grid[0], p.grid[1])
+        else:
+            self.grid = (0.0, 1.0, 0.0, np.zeros(1), np.zeros(1))
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
         """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
@@ -70,14 +72,11 @@ class RoadDriver:
 
     def before_step(self, data: mujoco.MjData) -> None:
         xpos, travelled = data.xpos, self.speed * data.time
-        if self.iso:
+        if self.compiled:
             kernels.road_followers(xpos, self.wheels, self.left, travelled, *self.grid, data.mocap_pos, self.mocap)
             return
         pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
-        if self.flat:
-            pos[:, 2] = 0.0
-        else:
-            pos[:, 2] = self.profile.height(travelled + pos[:, 0], self.side)
+        pos[:, 2] = self.profile.height(travelled + pos[:, 0], self.side)
         data.mocap_pos[self.mocap] = pos
 
 

@@ -10,22 +10,46 @@ tests/test_kernels.py against the numpy). What numba would compute differently s
 road's fade-in takes the C library's cos, which numpy's matches on this project's machines
 (tests/test_road.py tells where it does not).
 
-Compiled once per machine and cached beside this file (``cache=True``); ``NUMBA_DISABLE_JIT=1`` runs the
-same code as plain Python.
+Compiled once per machine and cached beside this file (numba's cache: a user-wide folder where this one is
+read-only, or ``NUMBA_CACHE_DIR``; with none writable, compiled in each process, said once on stderr).
+:func:`warm_up` loads them before a run's clock starts. ``NUMBA_DISABLE_JIT=1`` runs the same code as plain
+Python.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import sys
 
+import numba
 import numpy as np
-from numba import njit
+
+NO_CACHE = (
+    "gyromj: numba finds no writable folder to cache the compiled kernels in (set NUMBA_CACHE_DIR to one); "
+    "they are compiled in each process (about 6 s)"
+)
+_no_cache_said = False
+
+
+def njit(fn):
+    """numba.njit(fn), cached on disk where a folder can be written (numba refuses cache=True where none
+    can: a read-only install and home), else compiled in each process."""
+    global _no_cache_said
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        if not _no_cache_said:
+            print(NO_CACHE, file=sys.stderr)
+            _no_cache_said = True
+        return numba.njit(fn)
+
 
 # ---------------------------------------------------------------------------------------------------
 # The platform controller (gyromj.controllers.feedback)
 
 
-@njit(cache=True)
+@njit
 def euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of a unit quaternion: gyromj.rotations.euler."""
     return (
@@ -35,14 +59,14 @@ def euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     )
 
 
-@njit(cache=True)
+@njit
 def euler_rates(roll: float, pitch: float, wx: float, wy: float, wz: float) -> tuple[float, float, float]:
     """The z-y-x Euler angles' rates: gyromj.controllers.feedback.euler_rates."""
     s, c, tan = math.sin(roll), math.cos(roll), math.tan(pitch)
     return (wx + (s * wy + c * wz) * tan, c * wy - s * wz, (s * wy + c * wz) / math.cos(pitch))
 
 
-@njit(cache=True)
+@njit
 def rotate_by_inverse(out: np.ndarray, v: np.ndarray, q: np.ndarray) -> None:
     """out = v turned by the inverse of unit quaternion q: mju_negQuat then mju_rotVecQuat, operation for
     operation (MuJoCo's engine_util_spatial.c)."""
@@ -60,14 +84,14 @@ def rotate_by_inverse(out: np.ndarray, v: np.ndarray, q: np.ndarray) -> None:
         out[2] = v[2] + 2 * (x * t1 - y * t0)
 
 
-@njit(cache=True)
+@njit
 def copy(source: np.ndarray, target: np.ndarray) -> None:
     """target[:] = source, element by element (1-d)."""
     for i in range(source.shape[0]):
         target[i] = source[i]
 
 
-@njit(cache=True)
+@njit
 def ideal_state(
     sd: np.ndarray,
     direct_sensor: np.ndarray,
@@ -112,7 +136,7 @@ def ideal_state(
             estimation_sq[k] += added * added
 
 
-@njit(cache=True)
+@njit
 def feedforward_inputs(
     qpos: np.ndarray,
     qvel: np.ndarray,
@@ -163,7 +187,7 @@ def feedforward_inputs(
         tanh_arg[k] = ff_qvel[motor_dofs[k]] / friction_velocity
 
 
-@njit(cache=True)
+@njit
 def ideal_inputs(
     sd: np.ndarray,
     direct_sensor: np.ndarray,
@@ -231,7 +255,7 @@ def ideal_inputs(
 PERIODS, ITAE, EXCESS, INITIAL_ERROR, LAST_UNSETTLED, TRACKING_PEAK = range(6)
 
 
-@njit(cache=True)
+@njit
 def command(
     qfrc_inverse: np.ndarray,
     motor_dofs: np.ndarray,
@@ -276,7 +300,7 @@ def command(
     account(t, dt, switches[3], u_p, u_k, limits, x, x_p, platform_x, figures, peak_command, saturated)
 
 
-@njit(cache=True)
+@njit
 def account(
     t: float,
     dt: float,
@@ -321,7 +345,7 @@ def account(
 # The road (gyromj.components.RoadDriver) and the run's bookkeeping
 
 
-@njit(cache=True)
+@njit
 def road_followers(
     xpos: np.ndarray,
     wheels: np.ndarray,
@@ -363,7 +387,7 @@ def road_followers(
         mocap_pos[mocap[i], 2] = z[i]
 
 
-@njit(cache=True)
+@njit
 def running_peaks(
     qpos: np.ndarray, qadr: np.ndarray, reference: np.ndarray, angle: np.ndarray, force: np.ndarray, torque: np.ndarray
 ) -> None:
@@ -374,7 +398,7 @@ def running_peaks(
         torque[i] = max(torque[i], abs(force[i]))
 
 
-@njit(cache=True)
+@njit
 def new_fatal_warning(counts: np.ndarray, seen: np.ndarray, fatal: np.ndarray, qvel: np.ndarray) -> int:
     """The first of the fatal MuJoCo warnings raised since seen (its index), -2 if the velocities are not
     finite, -1 if neither."""
@@ -387,7 +411,7 @@ def new_fatal_warning(counts: np.ndarray, seen: np.ndarray, fatal: np.ndarray, q
     return -1
 
 
-@njit(cache=True)
+@njit
 def timed_row(t: float, sd: np.ndarray, index: np.ndarray, rows: np.ndarray, i: int) -> None:
     """rows[i] = t, then sd[index] (gyromj.statistics.LauncherVibration's row)."""
     rows[i, 0] = t
@@ -395,7 +419,7 @@ def timed_row(t: float, sd: np.ndarray, index: np.ndarray, rows: np.ndarray, i: 
         rows[i, 1 + k] = sd[index[k]]
 
 
-@njit(cache=True)
+@njit
 def stabilisation_row(
     sd: np.ndarray,
     attitudes: np.ndarray,
@@ -424,7 +448,7 @@ def stabilisation_row(
             n += 1
 
 
-@njit(cache=True)
+@njit
 def transform_row(
     t: float,
     xpos: np.ndarray,
@@ -463,3 +487,111 @@ def transform_row(
         for k in range(3):
             rows[i, n] = site_xpos[site, k]
             n += 1
+
+
+# ---------------------------------------------------------------------------------------------------
+# Loading them before a run
+
+
+def _warm_up_calls() -> list:
+    """Each kernel a run calls from Python, with arguments of the types the run passes (C-contiguous
+    float64 and int64 arrays, MuJoCo's int32 warning counters, Python floats, ints and bools), so that the
+    code loaded is the code the run uses (tests/test_kernels.py checks one signature each after a run)."""
+    f, i, b = (lambda *shape: np.zeros(shape)), (lambda n: np.zeros(n, dtype=np.int64)), np.zeros(4, dtype=bool)
+    sd = f(8)
+    sd[0] = 1.0  # a unit quaternion
+    return [
+        (
+            ideal_inputs,
+            (
+                sd,
+                i(1),
+                i(1),
+                i(3),
+                0,
+                4,
+                f(4),
+                f(1, 14),
+                -1,
+                f(14),
+                f(3),
+                True,
+                f(2),
+                f(2),
+                f(2),
+                f(1, 3),
+                f(1, 4),
+                f(2),
+                f(2),
+                f(2),
+                f(1, 3),
+                f(1, 4),
+                i(3),
+                i(14),
+                i(3),
+                f(3),
+                f(3),
+                f(3),
+                i(1),
+                1.0,
+                f(3),
+                f(1),
+            ),
+        ),
+        (
+            command,
+            (
+                f(2),
+                i(1),
+                f(1),
+                f(1),
+                f(1, 14),
+                f(14),
+                f(14),
+                b,
+                f(1),
+                f(1),
+                f(1),
+                i(1),
+                0.0,
+                1.0,
+                f(1) + 1,
+                i(3),
+                f(6),
+                f(1),
+                f(1),
+            ),
+        ),
+        (road_followers, (f(1, 3), i(1), b[:1].copy(), 0.0, 0.0, 1.0, 0.0, f(1), f(1), f(1, 3), i(1))),
+        (running_peaks, (f(1), i(1), f(1), f(1), f(1), f(1))),
+        # (MuJoCo's warning counters are a strided view of its warning structs)
+        (new_fatal_warning, (np.zeros(4, dtype=np.int32)[::2], np.zeros(2, dtype=np.int32), i(1), f(1))),
+        (timed_row, (0.0, f(1), i(1), f(1, 2), 0)),
+        (stabilisation_row, (sd, i(1), f(3), i(1), f(1, 9), i(1), f(1, 14), 0)),
+        (transform_row, (0.0, f(1, 3), f(1, 4), f(1, 9), f(1), i(1), sd, 0, f(3), f(1, 3), i(1), f(1, 28), 0)),
+    ]
+
+
+WARMED = ()  # the kernels warm_up loads (filled by it)
+
+
+def compiled_already() -> bool:
+    """Whether numba's cache holds an index for every kernel (a first run on a machine compiles them)."""
+    try:
+        return all(os.path.exists(k._cache._cache_file._index_path) for k, _ in _warm_up_calls())
+    except AttributeError:  # no cache (NUMBA_DISABLE_JIT, or none writable), or another numba's internals
+        return True
+
+
+def warm_up() -> None:
+    """Load (on a machine's first run: compile, saying so on stderr) every kernel a run calls, so that a
+    run's clock and its first periods do not count it."""
+    global WARMED
+    if WARMED:
+        return
+    calls = _warm_up_calls()
+    if not compiled_already():
+        print("gyromj: compiling the control period's kernels, once for this machine (about 6 s)", file=sys.stderr)
+    for kernel, args in calls:
+        kernel(*args)
+    WARMED = tuple(k for k, _ in calls)

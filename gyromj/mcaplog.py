@@ -270,7 +270,8 @@ class McapLog:
         self.closed = True
         if self.process.is_alive():
             self.process.kill()
-        self.process.join(timeout=5)
+        if self.process.pid is not None:  # (a writer that never started has nothing to join)
+            self.process.join(timeout=5)
         self.conn.close()
         self.writing.unlink(missing_ok=True)
         self.claim.release()

@@ -95,6 +95,7 @@ def loop(
     counts, qvel = data.warning.number, data.qvel  # views of the data's arrays, read each period
     seen = counts.copy()
     interrupted = False
+    kernels.warm_up()  # (loaded, or compiled on a machine's first run, before the clock starts)
     try:
         for start in hooks("start"):
             start(scene, data)

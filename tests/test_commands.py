@@ -125,7 +125,10 @@ def test_bench_breakdown_accounts_for_every_component_and_the_engine(tmp_path):
     assert "as a user starts it" in printed and f"speed ratio {user['speed_ratio']:.2f}" in printed
     assert figures["log_mb_per_simulated_s"] > 0 and "MB per simulated s" in printed
     assert 0 < figures["engine_share_of_control_period"] < 1
-    assert figures["engine_on_trajectory_ratio_to_bare"] > 0 and "the engine alone on the run's trajectory" in printed
+    assert (
+        figures["engine_on_trajectory_ratio_to_bare"] > 0
+        and "the engine alone on the run's trajectory runs at" in printed
+    )
     parts = figures["breakdown_us_per_control_period"]
     for name in ("RoadDriver", "PlatformController", "Stabilisation", "McapLog", "Peaks", "divergence check"):
         assert parts[name] > 0, name

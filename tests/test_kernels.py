@@ -176,3 +176,32 @@ def test_the_compiled_run_equals_the_same_code_as_plain_python(tmp_path):
     for key in ("wall_time_s", "realtime_factor"):  # wall clock
         summaries["0"].pop(key), summaries["1"].pop(key)
     assert summaries["0"] == summaries["1"]
+
+
+def test_a_run_calls_the_code_warm_up_loaded_and_no_other(tmp_path):
+    # kernels.warm_up loads each kernel for the argument types a run passes (before the run's clock); a type
+    # it missed (an int32 address, a strided view) would compile a second signature inside the run
+    out = tmp_path / "warm.json"
+    code = (
+        "import gyromj, json, sys\n"
+        "from gyromj import kernels\n"
+        "for name, sets in (('battlefield', []), ('battlefield-estimator', []), ('conical-scan', []), ('bump', []),\n"
+        "                   ('battlefield', ['road.profile=\"flat\"', 'control.mode=\"correction\"'])):\n"
+        "    gyromj.run(gyromj.load_scenario(name, ['duration=0.05', 'study.control_off_baseline=false', *sets]))\n"
+        "json.dump({k.__name__: len(k.signatures) for k in kernels.WARMED}, open(sys.argv[1], 'w'))\n"
+    )
+    subprocess.run([sys.executable, "-c", code, str(out)], check=True, cwd=tmp_path, capture_output=True)
+    signatures = json.loads(out.read_text())
+    assert len(signatures) == 8 and set(signatures.values()) == {1}, signatures
+
+
+def test_with_no_writable_cache_folder_a_run_compiles_and_says_so_in_one_line(tmp_path):
+    # (numba refuses cache=True where it can write no cache folder: a read-only install and home; here it
+    # is told to look nowhere)
+    env = {**os.environ, "NUMBA_CACHE_LOCATOR_CLASSES": "IPythonCacheLocator"}
+    args = ["run", "release", "--duration", "0.01", "--no-log"]
+    done = subprocess.run(
+        [sys.executable, "-m", "gyromj", *args], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count(kernels.NO_CACHE) == 1 and "Traceback" not in done.stderr
