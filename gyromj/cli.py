@@ -185,8 +185,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     files = log_lines(summary)
     if stop.received is not None:
         name = signal.Signals(stop.received).name
-        print(f"gyromj run: interrupted by {name} at t = {summary.sim_time_s:.3f} s; every log was closed "
-              "and holds everything simulated up to then:", file=sys.stderr)  # fmt: skip
+        from gyromj.study import CompanionFigures
+
+        companions = summary.part(CompanionFigures)
+        logged = summary.log is not None or any(r.log is not None for r in (companions.runs if companions else ()))
+        logs = ("; every log was closed and holds everything simulated up to then:" if logged
+                else "; no log was written (--no-log):")  # fmt: skip
+        print(f"gyromj run: interrupted by {name} at t = {summary.sim_time_s:.3f} s{logs}", file=sys.stderr)
         for line in files:
             print(line, file=sys.stderr)
         return 128 + stop.received
