@@ -500,75 +500,22 @@ def _warm_up_calls() -> list:
     f, i, b = (lambda *shape: np.zeros(shape)), (lambda n: np.zeros(n, dtype=np.int64)), np.zeros(4, dtype=bool)
     sd = f(8)
     sd[0] = 1.0  # a unit quaternion
+    state = (sd, i(1), i(1), i(3), 0, 4, f(4), f(1, 14), -1, f(14), f(3))
+    inverse = (f(2), f(2), f(2), f(1, 3), f(1, 4)) * 2 + (i(3), i(14), i(3), f(3), f(3), f(3), i(1), 1.0, f(3), f(1))
+    order = (f(2), i(1), f(1), f(1), f(1, 14), f(14), f(14), b, f(1), f(1), f(1), i(1), 0.0, 1.0, f(1) + 1, i(3))
+    road = (f(1, 3), i(1), b[:1].copy(), 0.0, 0.0, 1.0, 0.0, f(1), f(1), f(1, 3), i(1))
+    # (MuJoCo's warning counters are a strided view of its warning structs)
+    warnings = (np.zeros(4, dtype=np.int32)[::2], np.zeros(2, dtype=np.int32), i(1), f(1))
+    frames = (0.0, f(1, 3), f(1, 4), f(1, 9), f(1), i(1), sd, 0, f(3), f(1, 3), i(1), f(1, 28), 0)
     return [
-        (
-            ideal_inputs,
-            (
-                sd,
-                i(1),
-                i(1),
-                i(3),
-                0,
-                4,
-                f(4),
-                f(1, 14),
-                -1,
-                f(14),
-                f(3),
-                True,
-                f(2),
-                f(2),
-                f(2),
-                f(1, 3),
-                f(1, 4),
-                f(2),
-                f(2),
-                f(2),
-                f(1, 3),
-                f(1, 4),
-                i(3),
-                i(14),
-                i(3),
-                f(3),
-                f(3),
-                f(3),
-                i(1),
-                1.0,
-                f(3),
-                f(1),
-            ),
-        ),
-        (
-            command,
-            (
-                f(2),
-                i(1),
-                f(1),
-                f(1),
-                f(1, 14),
-                f(14),
-                f(14),
-                b,
-                f(1),
-                f(1),
-                f(1),
-                i(1),
-                0.0,
-                1.0,
-                f(1) + 1,
-                i(3),
-                f(6),
-                f(1),
-                f(1),
-            ),
-        ),
-        (road_followers, (f(1, 3), i(1), b[:1].copy(), 0.0, 0.0, 1.0, 0.0, f(1), f(1), f(1, 3), i(1))),
+        (ideal_inputs, (*state, True, *inverse)),
+        (command, (*order, f(6), f(1), f(1))),
+        (road_followers, road),
         (running_peaks, (f(1), i(1), f(1), f(1), f(1), f(1))),
-        # (MuJoCo's warning counters are a strided view of its warning structs)
-        (new_fatal_warning, (np.zeros(4, dtype=np.int32)[::2], np.zeros(2, dtype=np.int32), i(1), f(1))),
+        (new_fatal_warning, warnings),
         (timed_row, (0.0, f(1), i(1), f(1, 2), 0)),
         (stabilisation_row, (sd, i(1), f(3), i(1), f(1, 9), i(1), f(1, 14), 0)),
-        (transform_row, (0.0, f(1, 3), f(1, 4), f(1, 9), f(1), i(1), sd, 0, f(3), f(1, 3), i(1), f(1, 28), 0)),
+        (transform_row, frames),
     ]
 
 
