@@ -266,6 +266,30 @@ class PlatformController:
         self.sd = d.sensordata
         self.d_arrays = (d.qpos, d.qvel, d.qacc, d.mocap_pos, d.mocap_quat)
         self.d_ctrl = d.ctrl
+        # gyromj.kernels' arguments that stay for the run: ideal_state's (after sd, before the noise's row) and
+        # feedforward_inputs' (after sd, before the reference)
+        self.state_args = (
+            self.direct_sensor,
+            self.direct_x,
+            self.platform_pos,
+            self.quat_at,
+            self.gyro_at,
+            self.errors,
+            self.noise_block,
+            self.x,
+            self.estimation_sq,
+        )
+        self.inverse_args = (
+            *self.d_arrays,
+            *self.ff_arrays,
+            self.base_at,
+            self.desired_at,
+            self.platform_axis,
+            self.motor_dofs,
+            self.friction_velocity,
+            self.base_angacc_local,
+            self.tanh_arg,
+        )
 
     # ---------------------------------------------------------------------------------------------
 
@@ -288,20 +312,7 @@ class PlatformController:
             self._bind(d)
         if self.sensors is not None:
             return self._realisable_state(d)
-        row = self._noise_row()
-        kernels.ideal_state(
-            self.sd,
-            self.direct_sensor,
-            self.direct_x,
-            self.platform_pos,
-            self.quat_at,
-            self.gyro_at,
-            self.errors,
-            self.noise_block,
-            row,
-            self.x,
-            self.estimation_sq,
-        )
+        kernels.ideal_state(self.sd, *self.state_args, self._noise_row())
         return self.x
 
     def _noise_row(self) -> int:
@@ -397,21 +408,7 @@ class PlatformController:
         """The state mj_inverse reads for the desired motion on the current base motion: the run's own
         (ideal sensors: gyromj.kernels.feedforward_inputs), or the free base the base IMU's readings drive."""
         if self.reading is None:
-            kernels.feedforward_inputs(
-                *self.d_arrays,
-                *self.ff_arrays,
-                self.sd,
-                self.base_at,
-                self.desired_at,
-                self.platform_axis,
-                ref,
-                ref_rate,
-                ref_acc,
-                self.motor_dofs,
-                self.friction_velocity,
-                self.base_angacc_local,
-                self.tanh_arg,
-            )
+            kernels.feedforward_inputs(self.sd, *self.inverse_args, ref, ref_rate, ref_acc)
             return
         self._measured_base_into_model()
         qpos, qvel, qacc = self.ff_arrays[:3]
@@ -456,32 +453,8 @@ class PlatformController:
             x_p = self._state_of_reference(ref, ref_rate)
         if self.sensors is None:  # the ideal sensors: the state and the inverse's input in one call
             x = self.x
-            kernels.ideal_inputs(
-                self.sd,
-                self.direct_sensor,
-                self.direct_x,
-                self.platform_pos,
-                self.quat_at,
-                self.gyro_at,
-                self.errors,
-                self.noise_block,
-                self._noise_row(),
-                x,
-                self.estimation_sq,
-                self.feedforward_on,
-                *self.d_arrays,
-                *self.ff_arrays,
-                self.base_at,
-                self.desired_at,
-                self.platform_axis,
-                ref,
-                ref_rate,
-                ref_acc,
-                self.motor_dofs,
-                self.friction_velocity,
-                self.base_angacc_local,
-                self.tanh_arg,
-            )
+            kernels.ideal_inputs(self.sd, *self.state_args, self._noise_row(), self.feedforward_on,
+                                 *self.inverse_args, ref, ref_rate, ref_acc)  # fmt: skip
             if self.feedforward_on:
                 self._inverse()
         else:

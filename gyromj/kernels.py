@@ -101,9 +101,9 @@ def ideal_state(
     gyro_at: int,
     errors: np.ndarray,
     noise: np.ndarray,
-    row: int,
     x: np.ndarray,
     estimation_sq: np.ndarray,
+    row: int,
 ) -> None:
     """x (angles of SUBSYSTEM_JOINTS, then rates) from the ideal sensors: the gyro gimbals' angle and rate
     sensors read directly; the platform's attitude quaternion (at quat_at) as roll, pitch, yaw and its rate
@@ -138,6 +138,7 @@ def ideal_state(
 
 @njit
 def feedforward_inputs(
+    sd: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
     qacc: np.ndarray,
@@ -148,17 +149,16 @@ def feedforward_inputs(
     ff_qacc: np.ndarray,
     ff_mocap_pos: np.ndarray,
     ff_mocap_quat: np.ndarray,
-    sd: np.ndarray,
     base_at: np.ndarray,
     desired_at: np.ndarray,
     axis: np.ndarray,
-    ref: np.ndarray,
-    ref_rate: np.ndarray,
-    ref_acc: np.ndarray,
     motor_dofs: np.ndarray,
     friction_velocity: float,
     base_angacc: np.ndarray,
     tanh_arg: np.ndarray,
+    ref: np.ndarray,
+    ref_rate: np.ndarray,
+    ref_acc: np.ndarray,
 ) -> None:
     """The state mj_inverse reads, for the desired motion on the current base motion: the run's state
     copied, then the platform's joints at the reference (inertial angles, rates, accelerations) less the base's
@@ -197,9 +197,9 @@ def ideal_inputs(
     gyro_at: int,
     errors: np.ndarray,
     noise: np.ndarray,
-    row: int,
     x: np.ndarray,
     estimation_sq: np.ndarray,
+    row: int,
     feedforward: bool,
     qpos: np.ndarray,
     qvel: np.ndarray,
@@ -214,40 +214,21 @@ def ideal_inputs(
     base_at: np.ndarray,
     desired_at: np.ndarray,
     axis: np.ndarray,
-    ref: np.ndarray,
-    ref_rate: np.ndarray,
-    ref_acc: np.ndarray,
     motor_dofs: np.ndarray,
     friction_velocity: float,
     base_angacc: np.ndarray,
     tanh_arg: np.ndarray,
+    ref: np.ndarray,
+    ref_rate: np.ndarray,
+    ref_acc: np.ndarray,
 ) -> None:
-    """A period's ideal_state, then (with feedforward) its feedforward_inputs, in one call."""
-    ideal_state(sd, direct_sensor, direct_x, platform_x, quat_at, gyro_at, errors, noise, row, x, estimation_sq)
+    """A period's ideal_state, then (with feedforward) its feedforward_inputs, in one call (their
+    parameters in their order, sd once)."""
+    ideal_state(sd, direct_sensor, direct_x, platform_x, quat_at, gyro_at, errors, noise, x, estimation_sq, row)
     if feedforward:
-        feedforward_inputs(
-            qpos,
-            qvel,
-            qacc,
-            mocap_pos,
-            mocap_quat,
-            ff_qpos,
-            ff_qvel,
-            ff_qacc,
-            ff_mocap_pos,
-            ff_mocap_quat,
-            sd,
-            base_at,
-            desired_at,
-            axis,
-            ref,
-            ref_rate,
-            ref_acc,
-            motor_dofs,
-            friction_velocity,
-            base_angacc,
-            tanh_arg,
-        )
+        feedforward_inputs(sd, qpos, qvel, qacc, mocap_pos, mocap_quat, ff_qpos, ff_qvel, ff_qacc, ff_mocap_pos,
+                           ff_mocap_quat, base_at, desired_at, axis, motor_dofs, friction_velocity, base_angacc,
+                           tanh_arg, ref, ref_rate, ref_acc)  # fmt: skip
 
 
 # The controller's running figures, in order: periods, ITAE [rad s^2], excess [s], initial error [rad] (nan:
@@ -500,8 +481,8 @@ def _warm_up_calls() -> list:
     f, i, b = (lambda *shape: np.zeros(shape)), (lambda n: np.zeros(n, dtype=np.int64)), np.zeros(4, dtype=bool)
     sd = f(8)
     sd[0] = 1.0  # a unit quaternion
-    state = (sd, i(1), i(1), i(3), 0, 4, f(4), f(1, 14), -1, f(14), f(3))
-    inverse = (f(2), f(2), f(2), f(1, 3), f(1, 4)) * 2 + (i(3), i(14), i(3), f(3), f(3), f(3), i(1), 1.0, f(3), f(1))
+    state = (sd, i(1), i(1), i(3), 0, 4, f(4), f(1, 14), f(14), f(3), -1)
+    inverse = (f(2), f(2), f(2), f(1, 3), f(1, 4)) * 2 + (i(3), i(14), i(3), i(1), 1.0, f(3), f(1), f(3), f(3), f(3))
     order = (f(2), i(1), f(1), f(1), f(1, 14), f(14), f(14), b, f(1), f(1), f(1), i(1), 0.0, 1.0, f(1) + 1, i(3))
     road = (f(1, 3), i(1), b[:1].copy(), 0.0, 0.0, 1.0, 0.0, f(1), f(1), f(1, 3), i(1))
     # (MuJoCo's warning counters are a strided view of its warning structs)
@@ -522,10 +503,10 @@ def _warm_up_calls() -> list:
 WARMED = ()  # the kernels warm_up loads (filled by it)
 
 
-def compiled_already() -> bool:
-    """Whether numba's cache holds an index for every kernel (a first run on a machine compiles them)."""
+def compiled_already(kernels) -> bool:
+    """Whether numba's cache holds an index for each of kernels (a first run on a machine compiles them)."""
     try:
-        return all(os.path.exists(k._cache._cache_file._index_path) for k, _ in _warm_up_calls())
+        return all(os.path.exists(k._cache._cache_file._index_path) for k in kernels)
     except AttributeError:  # no cache (NUMBA_DISABLE_JIT, or none writable), or another numba's internals
         return True
 
@@ -537,7 +518,7 @@ def warm_up() -> None:
     if WARMED:
         return
     calls = _warm_up_calls()
-    if not compiled_already():
+    if not compiled_already([kernel for kernel, _ in calls]):
         print("gyromj: compiling the control period's kernels, once for this machine (about 6 s)", file=sys.stderr)
     for kernel, args in calls:
         kernel(*args)
