@@ -32,6 +32,7 @@ from gyromj.model import Scene, sensor_slice
 from gyromj.names import GYRO_GIMBALS, OPERATING_POINT
 from gyromj.road import RoadProfile
 from gyromj.rotations import quat_mul
+from gyromj.signals import row_layout
 
 INDICATOR_RATIO = 200
 DEFAULT_MAGNIFICATION = 100.0  # 1 mrad shows as 0.1 rad
@@ -160,11 +161,7 @@ class TransformTree:
             "reference": 3,
             "mount_ends": 3 * len(self.sites),
         }
-        self.layout, start = {}, 0
-        for key, n in sizes.items():
-            self.layout[key] = slice(start, start + n)
-            start += n
-        self.width = start
+        self.layout, self.width = row_layout(sizes)
 
     def record(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         """A snapshot's raw values into rows[i] (one compiled copy; the poses are computed later)."""

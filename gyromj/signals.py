@@ -62,6 +62,15 @@ TOPICS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 
+def row_layout(sizes: dict[str, int], start: int = 0) -> tuple[dict[str, slice], int]:
+    """Where each named block of a row lies (its slice), the blocks in order from start, and the row's width."""
+    slices = {}
+    for key, n in sizes.items():
+        slices[key] = slice(start, start + n)
+        start += n
+    return slices, start
+
+
 class Signals:
     """Resolved addresses of every logged signal of a scene.
 
@@ -110,12 +119,7 @@ class Signals:
             "feedforward": len(CORRECTION_MOTORS),
             "correction": len(CORRECTION_MOTORS),
         }
-        self.slices: dict[str, slice] = {}
-        start = 1
-        for key, n in sizes.items():
-            self.slices[key] = slice(start, start + n)
-            start += n
-        self.width = start
+        self.slices, self.width = row_layout(sizes, start=1)
 
     def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
         """Copy the raw arrays of the current state into row, (width,)."""
