@@ -80,7 +80,7 @@ FRICTIONLESS = (
     "gyro2.gimbal_friction=0",
     "gyro2.gimbal_damping=0",
 )
-SPIN_MOTOR_GROUP = 3  # the spin motors' actuator group (mjcf/gyro_platform.xml)
+SPIN_MOTOR_GROUP = 3  # the spin motors' actuator group (gyromj/mjcf/gyro_platform.xml)
 
 
 def _scenario(h: float, *overrides: str, name: str = "rest"):

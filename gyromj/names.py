@@ -1,6 +1,6 @@
 """The scene's names, in one place: joints, motors, missiles and corners (no MuJoCo needed to read them).
 
-The MJCF files (``mjcf/``) define these names; the run loop, the controller, the statistics and the logs
+The MJCF files (``gyromj/mjcf/``) define these names; the run loop, the controller, the statistics and the logs
 resolve them to addresses once, through the compiled model.
 """
 

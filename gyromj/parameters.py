@@ -1,6 +1,6 @@
 """Every physical quantity of the scene, in SI units, with its source.
 
-This module is the one place where numbers live. The MJCF files in ``mjcf/`` hold structure only;
+This module is the one place where numbers live. The MJCF files in ``gyromj/mjcf/`` hold structure only;
 ``gyromj.model`` writes these values into the scene by name, and the tests read them back from the
 compiled ``MjModel``.
 

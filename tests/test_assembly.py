@@ -146,7 +146,7 @@ def _top_level_imports(path: Path) -> set[str]:
 
 def _modules() -> dict[str, Path]:
     out = {f"gyromj.{p.stem}": p for p in (REPO / "gyromj").glob("*.py") if p.stem != "__init__"}
-    out.update({f"gyromj.controllers.{p.stem}": p for p in (REPO / "controllers").glob("*.py")})
+    out.update({f"gyromj.controllers.{p.stem}": p for p in (REPO / "gyromj" / "controllers").glob("*.py")})
     return out
 
 
