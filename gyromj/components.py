@@ -23,10 +23,10 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from gyromj import kernels
+from gyromj.compiled import njit, warm_up_with
 from gyromj.model import Scene
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
-from gyromj.road import RoadProfile
+from gyromj.road import RoadProfile, road_followers
 from gyromj.summary import GyroDriftFigures, Part, PeakFigures
 
 
@@ -55,7 +55,7 @@ class RoadDriver:
         self.side = np.array([1.0 if c[1] == "l" else -1.0 for c in CORNERS])
         self.speed = s.vehicle.speed
         self.profile = RoadProfile.of(s)
-        # an ISO road moves its followers in one compiled call (gyromj.kernels.road_followers), and so does a
+        # an ISO road moves its followers in one compiled call (gyromj.road.road_followers), and so does a
         # flat one (a track of zeros); the bump and the washboard take numpy's cos and sin
         self.compiled = s.road.profile in ("iso8608", "flat")
         self.left = self.side > 0
@@ -73,7 +73,7 @@ class RoadDriver:
     def before_step(self, data: mujoco.MjData) -> None:
         xpos, travelled = data.xpos, self.speed * data.time
         if self.compiled:
-            kernels.road_followers(xpos, self.wheels, self.left, travelled, *self.grid, data.mocap_pos, self.mocap)
+            road_followers(xpos, self.wheels, self.left, travelled, *self.grid, data.mocap_pos, self.mocap)
             return
         pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
         pos[:, 2] = self.profile.height(travelled + pos[:, 0], self.side)
@@ -101,7 +101,7 @@ class Peaks:
         self.reference = np.array([0.0 if j in gimbal else data.qpos[a] for j, a in zip(self.joints, self.qadr)])
 
     def after_step(self, data: mujoco.MjData) -> None:
-        kernels.running_peaks(data.qpos, self.qadr, self.reference, self.angle, data.actuator_force, self.torque)
+        running_peaks(data.qpos, self.qadr, self.reference, self.angle, data.actuator_force, self.torque)
 
     def summary(self) -> PeakFigures:
         return PeakFigures(
@@ -191,3 +191,19 @@ class CallableObserver:
 
     def before_step(self, data: mujoco.MjData) -> None:
         self.fn(self.scene, data)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Compiled (gyromj.compiled): one call a period
+
+
+@warm_up_with(lambda: (np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
+@njit
+def running_peaks(
+    qpos: np.ndarray, qadr: np.ndarray, reference: np.ndarray, angle: np.ndarray, force: np.ndarray, torque: np.ndarray
+) -> None:
+    """angle = max(angle, |qpos[qadr] - reference|), torque = max(torque, |force|), element by element."""
+    for i in range(qadr.shape[0]):
+        angle[i] = max(angle[i], abs(qpos[qadr[i]] - reference[i]))
+    for i in range(force.shape[0]):
+        torque[i] = max(torque[i], abs(force[i]))

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from foxglove import messages as fm
-from gyromj import kernels
+from gyromj.compiled import njit, warm_up_with
 from gyromj.model import Scene, sensor_slice
 from gyromj.names import GYRO_GIMBALS, OPERATING_POINT
 from gyromj.road import RoadProfile
@@ -165,7 +165,7 @@ class TransformTree:
 
     def record(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         """A snapshot's raw values into rows[i] (one compiled copy; the poses are computed later)."""
-        kernels.transform_row(
+        transform_row(
             d.time,
             d.xpos,
             d.xquat,
@@ -462,3 +462,65 @@ def _road_entity(scene: Scene, stamp: fm.Timestamp) -> fm.SceneEntity:
         color=fm.Color(r=0.42, g=0.39, b=0.33, a=1.0),
     )
     return fm.SceneEntity(timestamp=stamp, frame_id="road", id="road", frame_locked=True, cubes=[ground], lines=lines)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Compiled (gyromj.compiled): one call a period
+
+
+@warm_up_with(
+    lambda: (
+        0.0,
+        np.zeros((1, 3)),
+        np.zeros((1, 4)),
+        np.zeros((1, 9)),
+        np.zeros(1),
+        np.zeros(1, dtype=np.int64),
+        np.eye(1, 8)[0],
+        0,
+        np.zeros(3),
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 28)),
+        0,
+    )
+)
+@njit
+def transform_row(
+    t: float,
+    xpos: np.ndarray,
+    xquat: np.ndarray,
+    xmat: np.ndarray,
+    qpos: np.ndarray,
+    q_index: np.ndarray,
+    sd: np.ndarray,
+    attitude_at: int,
+    reference: np.ndarray,
+    site_xpos: np.ndarray,
+    sites: np.ndarray,
+    rows: np.ndarray,
+    i: int,
+) -> None:
+    """gyromj.foxscene.TransformTree's rows[i]: t, every body's xpos, xquat and xmat, qpos[q_index], the
+    attitude quaternion sd[attitude_at:attitude_at + 4], reference[:3], then site_xpos[sites]."""
+    n = 0
+    rows[i, n] = t
+    n += 1
+    for source in (xpos, xquat, xmat):
+        for b in range(source.shape[0]):
+            for k in range(source.shape[1]):
+                rows[i, n] = source[b, k]
+                n += 1
+    for a in q_index:
+        rows[i, n] = qpos[a]
+        n += 1
+    for k in range(4):
+        rows[i, n] = sd[attitude_at + k]
+        n += 1
+    for k in range(3):
+        rows[i, n] = reference[k]
+        n += 1
+    for site in sites:
+        for k in range(3):
+            rows[i, n] = site_xpos[site, k]
+            n += 1

@@ -22,8 +22,11 @@ coefficient at wavenumber n is c(n): equal at long waves, independent at short o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from gyromj.compiled import njit, warm_up_with
 from gyromj.parameters import Road, iso8608_gd0
 
 N0 = 0.1  # cycle/m, the reference wavenumber of ISO 8608
@@ -108,3 +111,64 @@ class RoadProfile:
         z0 = self.grid[row, i0 % count]
         z1 = self.grid[row, (i0 + 1) % count]
         return z0 + frac * (z1 - z0)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Compiled (gyromj.compiled): one call a period
+
+
+@warm_up_with(
+    lambda: (
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=bool),
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        np.zeros(1),
+        np.zeros(1),
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.int64),
+    )
+)
+@njit
+def road_followers(
+    xpos: np.ndarray,
+    wheels: np.ndarray,
+    left: np.ndarray,
+    travelled: float,
+    start: float,
+    spacing: float,
+    fade_in: float,
+    left_track: np.ndarray,
+    right_track: np.ndarray,
+    mocap_pos: np.ndarray,
+    mocap: np.ndarray,
+) -> None:
+    """Each road follower under its wheel (mocap_pos[mocap[i]] at xpos[wheels[i]]'s x, y) at the height of
+    an ISO 8608 road at distance travelled + x: gyromj.road.RoadProfile.height, operation for operation.
+    The profile starts at start (the front axle at t = 0), linear between the grid's points spacing
+    apart, and rises over fade_in by 1/2 - 1/2 cos(pi u / fade_in) (0: a step at start)."""
+    n = wheels.shape[0]
+    u = np.empty(n)
+    z = np.empty(n)
+    count = left_track.shape[0]
+    for i in range(n):
+        s = travelled + xpos[wheels[i], 0]
+        u[i] = max(s - start, 0.0)
+        track = left_track if left[i] else right_track
+        position = u[i] / spacing
+        i0 = math.floor(position)
+        frac = position - i0
+        z0 = track[i0 % count]
+        z[i] = z0 + frac * (track[(i0 + 1) % count] - z0)
+        if fade_in == 0 and not s >= start:
+            z[i] = 0.0
+    if fade_in > 0 and u.min() < fade_in:
+        for i in range(n):
+            z[i] = z[i] * (0.5 - 0.5 * math.cos(math.pi * min(max(u[i] / fade_in, 0.0), 1.0)))
+    for i in range(n):
+        mocap_pos[mocap[i], 0] = xpos[wheels[i], 0]
+        mocap_pos[mocap[i], 1] = xpos[wheels[i], 1]
+        mocap_pos[mocap[i], 2] = z[i]

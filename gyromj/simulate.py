@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from gyromj import kernels
+from gyromj import compiled
+from gyromj.compiled import njit, warm_up_with
 from gyromj.errors import PhysicsError
 from gyromj.model import Scene
 from gyromj.summary import RunSummary
@@ -53,7 +54,7 @@ def new_fatal_warning(counts: np.ndarray, seen: np.ndarray, qvel: np.ndarray) ->
     """The divergence check of a control period: the first fatal MuJoCo warning raised since ``seen`` (its
     number), -2 if the velocities are not finite, -1 if neither. (MuJoCo resets the state on a bad
     acceleration, so the warning counter is what tells.) counts, qvel: the data's own arrays."""
-    return kernels.new_fatal_warning(counts, seen, FATAL_WARNINGS, qvel)
+    return fatal_warning_since(counts, seen, FATAL_WARNINGS, qvel)
 
 
 def divergence(data: mujoco.MjData, warning: int, t_before: float) -> PhysicsError:
@@ -95,7 +96,7 @@ def loop(
     counts, qvel = data.warning.number, data.qvel  # views of the data's arrays, read each period
     seen = counts.copy()
     interrupted = False
-    kernels.warm_up()  # (loaded, or compiled on a machine's first run, before the clock starts)
+    compiled.warm_up()  # (loaded, or compiled on a machine's first run, before the clock starts)
     try:
         for start in hooks("start"):
             start(scene, data)
@@ -129,3 +130,23 @@ def loop(
         interrupted=interrupted,
         parts=parts,
     )
+
+
+# ---------------------------------------------------------------------------------------------------
+# Compiled (gyromj.compiled): one call a period
+
+
+@warm_up_with(
+    lambda: (np.zeros(4, dtype=np.int32)[::2], np.zeros(2, dtype=np.int32), np.zeros(1, dtype=np.int64), np.zeros(1))
+)
+@njit
+def fatal_warning_since(counts: np.ndarray, seen: np.ndarray, fatal: np.ndarray, qvel: np.ndarray) -> int:
+    """The first of the fatal MuJoCo warnings raised since seen (its index), -2 if the velocities are not
+    finite, -1 if neither."""
+    for w in fatal:
+        if counts[w] > seen[w]:
+            return w
+    for v in qvel:
+        if not math.isfinite(v):
+            return -2
+    return -1

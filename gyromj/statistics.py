@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from scipy import signal
 
-from gyromj import kernels
+from gyromj.compiled import njit, warm_up_with
 from gyromj.model import Scene, sensor_slice
 from gyromj.rotations import quat_to_euler
 from gyromj.summary import Part
@@ -107,7 +107,7 @@ class LauncherVibration(Blocked):
         return s.study.accel_lowpass < 0.5 / s.sim.ctrl_dt
 
     def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
-        kernels.timed_row(d.time, d.sensordata, self.index, rows, i)
+        timed_row(d.time, d.sensordata, self.index, rows, i)
 
     def process(self, rows: np.ndarray) -> None:
         t, rate = rows[:, 0], rows[:, 1:]
@@ -250,7 +250,7 @@ class Stabilisation(Blocked):
         self.pedestal_start = quat_to_euler(data.sensordata[self.pedestal_quat][None, :])[0, :2]
 
     def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
-        kernels.stabilisation_row(
+        stabilisation_row(
             d.sensordata,
             self.sensor_index,
             self.scene.control.reference,
@@ -363,3 +363,57 @@ class StabilisationFigures(Part):
             reason = f"the control-off companion failed: {self.control_off_error}"
             out.update({"isolation_db_control_off": reason, "platform_rms_error_rad_control_off": reason})
         return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# Compiled (gyromj.compiled): one call a period
+
+
+@warm_up_with(lambda: (0.0, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros((1, 2)), 0))
+@njit
+def timed_row(t: float, sd: np.ndarray, index: np.ndarray, rows: np.ndarray, i: int) -> None:
+    """rows[i] = t, then sd[index] (gyromj.statistics.LauncherVibration's row)."""
+    rows[i, 0] = t
+    for k in range(index.shape[0]):
+        rows[i, 1 + k] = sd[index[k]]
+
+
+@warm_up_with(
+    lambda: (
+        np.eye(1, 8)[0],
+        np.zeros(1, dtype=np.int64),
+        np.zeros(3),
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 9)),
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 14)),
+        0,
+    )
+)
+@njit
+def stabilisation_row(
+    sd: np.ndarray,
+    attitudes: np.ndarray,
+    reference: np.ndarray,
+    gyros: np.ndarray,
+    site_xmat: np.ndarray,
+    sites: np.ndarray,
+    rows: np.ndarray,
+    i: int,
+) -> None:
+    """gyromj.statistics.Stabilisation's rows[i]: the attitude quaternions sd[attitudes], the reference's
+    angles (reference[:3]), the rate gyros sd[gyros], then each site's frame (site_xmat[sites], 9 each)."""
+    n = 0
+    for a in attitudes:
+        rows[i, n] = sd[a]
+        n += 1
+    for k in range(3):
+        rows[i, n] = reference[k]
+        n += 1
+    for g in gyros:
+        rows[i, n] = sd[g]
+        n += 1
+    for site in sites:
+        for k in range(9):
+            rows[i, n] = site_xmat[site, k]
+            n += 1

@@ -203,32 +203,6 @@ def test_gyro_drift_is_the_precession_of_a_steady_torque(tmp_path):
     assert drift["gyro2"] < 0.01 * drift["gyro1"]
 
 
-def test_euler_rates_are_the_angles_derivatives():
-    # A body at a general attitude turning at a body rate: the z-y-x angles' change over a short step,
-    # integrated by MuJoCo, over the step is euler_rates (to the step's second order: 1e-6 of the rate).
-    from gyromj.controllers.feedback import euler_rates
-    from gyromj.rotations import euler
-
-    rng = np.random.default_rng(5)
-    for _ in range(20):
-        quat = rng.normal(size=4)
-        quat /= np.linalg.norm(quat)
-        if abs(euler(*quat)[1]) > 1.2:  # away from the angles' singularity at pitch +-pi/2
-            continue
-        rate = rng.normal(size=3)
-        h = 1e-6
-        ahead, behind = quat.copy(), quat.copy()
-        mujoco.mju_quatIntegrate(ahead, rate, h)
-        mujoco.mju_quatIntegrate(behind, rate, -h)
-        change = (
-            np.unwrap([euler(*behind), euler(*ahead)], axis=0)[1]
-            - np.unwrap([euler(*behind), euler(*ahead)], axis=0)[0]
-        ) / (2 * h)
-        np.testing.assert_allclose(
-            euler_rates(np.array(euler(*quat)), rate), change, atol=1e-6 * np.abs(rate).max() + 1e-9
-        )
-
-
 @pytest.mark.parametrize(("rate", "acceleration"), [(0.3, 0.0), (0.0, 5.0), (0.2, -3.0)])
 def test_the_free_base_model_gives_the_full_scenes_inverse_dynamics(rate, acceleration):
     # The realisable loop's programmed control runs mj_inverse on the platform alone on a free base; the
@@ -250,25 +224,28 @@ def test_the_free_base_model_gives_the_full_scenes_inverse_dynamics(rate, accele
     d.qacc[:] = 0.0
     d.qacc[tilt] = acceleration
     ideal._bind(d)
-    for mine, theirs in zip(ideal.ff_arrays, ideal.d_arrays):
+    realisable._bind(d)
+    for mine, theirs in zip(ideal.ff_frame, ideal.run_frame):
         mine[:] = theirs
-    qpos, qvel, qacc = ideal.ff_arrays[:3]
+    qpos, qvel, qacc = ideal.ff_frame[:3]
+    lay = ideal.layout
     # the platform still in space: its roll joint turns back what the pedestal's tilt turns
-    qvel[ideal.ff_platform_v], qacc[ideal.ff_platform_v] = [-rate, 0.0, 0.0], [-acceleration, 0.0, 0.0]
-    qvel[ideal.ff_gyro_v] = qacc[ideal.ff_gyro_v] = 0.0
+    qvel[lay.platform_v], qacc[lay.platform_v] = [-rate, 0.0, 0.0], [-acceleration, 0.0, 0.0]
+    qvel[lay.gyro_v] = qacc[lay.gyro_v] = 0.0
     mujoco.mj_inverse(ideal.ff_model, ideal.ff_data)
-    full = ideal.ff_qfrc[ideal.motor_dofs].copy()
+    full = ideal.qfrc_inverse[lay.motor_dofs].copy()
 
-    fq, fv, fa = realisable.ff_arrays[:3]
+    fq, fv, fa = realisable.ff_frame[:3]
+    free_lay = realisable.layout
     fq[:] = fv[:] = fa[:] = 0.0
     base = m.body("pedestal").id
     fq[realisable.free_q + 3 : realisable.free_q + 7] = d.xquat[base]
     fv[realisable.free_v + 3 : realisable.free_v + 6] = [rate, 0.0, 0.0]  # body axes: the tilt is about x
     fa[realisable.free_v + 3 : realisable.free_v + 6] = [acceleration, 0.0, 0.0]  # the centre of mass at rest
-    fq[realisable.ff_platform_q] = qpos[ideal.ff_platform_q]
-    fv[realisable.ff_platform_v], fa[realisable.ff_platform_v] = qvel[ideal.ff_platform_v], qacc[ideal.ff_platform_v]
+    fq[free_lay.platform_q] = qpos[lay.platform_q]
+    fv[free_lay.platform_v], fa[free_lay.platform_v] = qvel[lay.platform_v], qacc[lay.platform_v]
     fv[realisable.spin_dofs] = qvel[[m.joint(j).dofadr[0] for j in ("gyro1_spin", "gyro2_spin")]]
     mujoco.mj_inverse(realisable.ff_model, realisable.ff_data)
-    free = realisable.ff_qfrc[realisable.motor_dofs]
+    free = realisable.qfrc_inverse[free_lay.motor_dofs]
     assert np.abs(full).max() > 1e-3  # the motion asks for torque: the comparison is not of zeros
     np.testing.assert_allclose(free, full, atol=1e-9)

@@ -1,20 +1,20 @@
-"""The compiled control period (gyromj.kernels): the same doubles as the MuJoCo and numpy computations
-they stand for, the controller's running figures against closed forms, and the same run with the compiler
-off (NUMBA_DISABLE_JIT=1: the kernels as plain Python)."""
+"""The compiled kernels (gyromj.compiled): the base rotation the same doubles as MuJoCo's, the noise the
+generator's stream, the divergence check, the transform snapshot, the same run with the compiler off
+(NUMBA_DISABLE_JIT=1: the kernels as plain Python), and the warm-up loading what a run calls. The control
+period's steps against their laws and their interpreted selves: tests/test_period.py."""
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys
 
 import mujoco
 import numpy as np
-import pytest
 
-from gyromj import kernels
+from gyromj import compiled
+from gyromj.controllers import period
 from gyromj.controllers.feedback import NOISE_BLOCK, PlatformController
 from gyromj.foxscene import TransformTree
 from gyromj.model import build
@@ -33,72 +33,9 @@ def test_the_base_rotation_and_the_euler_angles_are_mujocos_and_the_projects_bit
         for v in (rng.normal(size=3), np.zeros(3)):  # (MuJoCo's own branch for a zero vector)
             mujoco.mju_negQuat(inverse, q)
             mujoco.mju_rotVecQuat(expected, v, inverse)
-            kernels.rotate_by_inverse(got, v, q)
+            period.rotate_by_inverse(got, v, q)
             assert got.tolist() == expected.tolist()
-        assert kernels.euler(*q.tolist()) == euler(*q.tolist())
-
-
-def test_the_command_is_the_feedforward_plus_minus_k_times_the_error_bit_for_bit():
-    rng = np.random.default_rng(1)
-    K = rng.normal(size=(7, 14))
-    motor_dofs, motor_ids = np.array([3, 1, 4, 0, 5, 9, 2]), np.array([8, 7, 6, 5, 4, 3, 2])
-    for switches in ([1, 1, 1, 0], [1, 0, 1, 0], [0, 0, 1, 0], [1, 1, 0, 0]):
-        for _ in range(200):
-            qfrc, friction, th = rng.normal(size=10), rng.uniform(0, 1, 7), np.tanh(rng.normal(size=7))
-            x, x_p = rng.normal(size=14), rng.normal(size=14) * 0.1
-            u_p, u_k, ctrl = np.empty(7), np.empty(7), np.full(9, np.nan)
-            kernels.command(
-                qfrc,
-                motor_dofs,
-                friction,
-                th,
-                np.ascontiguousarray(-K),
-                x,
-                x_p,
-                np.array(switches, bool),
-                u_p,
-                u_k,
-                ctrl,
-                motor_ids,
-                0.0,
-                1e-3,
-                np.ones(7),
-                np.arange(3),
-                np.zeros(6),
-                np.zeros(7),
-                np.zeros(7),
-            )
-            feedforward = qfrc[motor_dofs] + friction * th if switches[1] else qfrc[motor_dofs]
-            expected_p = feedforward if switches[0] else np.zeros(7)
-            expected_k = -K @ (x - x_p) if switches[2] else np.zeros(7)
-            assert u_p.tolist() == expected_p.tolist() and u_k.tolist() == expected_k.tolist()
-            assert ctrl[motor_ids].tolist() == (expected_p + expected_k).tolist()
-            assert np.isnan(ctrl[:2]).all()  # the others untouched
-
-
-def test_the_running_figures_meet_their_closed_forms():
-    # an attitude error e(t) = e0 exp(-t / tau) along one axis, a command of twice the limit on one motor
-    e0, tau, dt, periods = 0.01, 0.05, 1e-3, 1000
-    limits = np.full(7, 2.0)
-    figures, peak, saturated = np.zeros(6), np.zeros(7), np.zeros(7)
-    figures[kernels.INITIAL_ERROR] = np.nan
-    u_p, u_k = np.zeros(7), np.zeros(7)
-    x, x_p = np.zeros(14), np.zeros(14)
-    for n in range(periods):
-        t = n * dt
-        x[1] = e0 * math.exp(-t / tau)
-        u_p[3] = 4.0 if n < 100 else 0.5
-        kernels.account(t, dt, True, u_p, u_k, limits, x, x_p, np.arange(3), figures, peak, saturated)
-    assert figures[kernels.PERIODS] == periods
-    assert figures[kernels.INITIAL_ERROR] == e0
-    # the last period above 2 % of e0 starts at tau ln 50 (s), rounded down to a period; it counts to its end
-    assert figures[kernels.LAST_UNSETTLED] == pytest.approx(math.floor(tau * math.log(50) / dt) * dt + dt, abs=1e-12)
-    # ITAE: the sum of t e dt, against the integral of t e0 exp(-t/tau) over 1 s (left sums: O(dt) relative)
-    integral = e0 * tau**2 * (1 - (1 + 1 / tau) * math.exp(-1 / tau))
-    assert figures[kernels.ITAE] == pytest.approx(integral, rel=dt / tau)
-    assert figures[kernels.EXCESS] == pytest.approx(100 * dt * (4.0 / 2.0 - 1.0), rel=1e-12)  # 100 periods at 2x
-    assert saturated.tolist() == [0, 0, 0, 100, 0, 0, 0] and peak[3] == 4.0
-    assert figures[kernels.TRACKING_PEAK] == pytest.approx(e0 * math.exp(-0.5 / tau), rel=1e-12)  # from 0.5 s on
+        assert period.euler(*q.tolist()) == euler(*q.tolist())
 
 
 def test_the_ideal_sensor_noise_is_the_generators_stream_one_draw_a_period():
@@ -179,20 +116,22 @@ def test_the_compiled_run_equals_the_same_code_as_plain_python(tmp_path):
 
 
 def test_a_run_calls_the_code_warm_up_loaded_and_no_other(tmp_path):
-    # kernels.warm_up loads each kernel for the argument types a run passes (before the run's clock); a type
+    # compiled.warm_up loads each kernel for the argument types a run passes (before the run's clock); a type
     # it missed (an int32 address, a strided view) would compile a second signature inside the run
     out = tmp_path / "warm.json"
     code = (
         "import gyromj, json, sys\n"
-        "from gyromj import kernels\n"
+        "from gyromj import compiled\n"
         "for name, sets in (('battlefield', []), ('battlefield-estimator', []), ('conical-scan', []), ('bump', []),\n"
         "                   ('battlefield', ['road.profile=\"flat\"', 'control.mode=\"correction\"'])):\n"
         "    gyromj.run(gyromj.load_scenario(name, ['duration=0.05', 'study.control_off_baseline=false', *sets]))\n"
-        "json.dump({k.__name__: len(k.signatures) for k in kernels.WARMED}, open(sys.argv[1], 'w'))\n"
+        "json.dump({k.__name__: len(k.signatures) for k in compiled.WARMED}, open(sys.argv[1], 'w'))\n"
     )
     subprocess.run([sys.executable, "-c", code, str(out)], check=True, cwd=tmp_path, capture_output=True)
     signatures = json.loads(out.read_text())
-    assert len(signatures) == 8 and set(signatures.values()) == {1}, signatures
+    # (the transforms' kernel is loaded with the log's module: these runs write no log)
+    expected = {"ideal_inputs", "command", "road_followers", "running_peaks", "fatal_warning_since", "timed_row"}
+    assert expected | {"stabilisation_row"} <= set(signatures) and set(signatures.values()) == {1}, signatures
 
 
 def test_with_no_writable_cache_folder_a_run_compiles_and_says_so_in_one_line(tmp_path):
@@ -204,4 +143,4 @@ def test_with_no_writable_cache_folder_a_run_compiles_and_says_so_in_one_line(tm
         [sys.executable, "-m", "gyromj", *args], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr
-    assert done.stderr.count(kernels.NO_CACHE) == 1 and "Traceback" not in done.stderr
+    assert done.stderr.count(compiled.NO_CACHE) == 1 and "Traceback" not in done.stderr

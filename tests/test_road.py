@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from gyromj import kernels
 from gyromj.components import RoadDriver
 from gyromj.parameters import iso8608_gd0
-from gyromj.road import RoadProfile, coherence, iso8608_psd
+from gyromj.road import RoadProfile, coherence, iso8608_psd, road_followers
 
 from helpers import scenario
 
@@ -146,7 +145,7 @@ def test_bad_road_settings_name_the_field():
 
 @pytest.mark.parametrize("fade_in", [5.0, 0.0])
 def test_the_run_loops_compiled_road_equals_the_vectorised_profile_bit_for_bit(fade_in):
-    # RoadDriver moves the followers in one compiled call (gyromj.kernels.road_followers); the same
+    # RoadDriver moves the followers in one compiled call (gyromj.road.road_followers); the same
     # operations in the same order give the same doubles, not merely close ones: before the road starts,
     # in its fade-in, past it and past the profile's period
     profile = RoadProfile.of(scenario(f"road.fade_in={fade_in}", name="battlefield"))
@@ -160,7 +159,7 @@ def test_the_run_loops_compiled_road_equals_the_vectorised_profile_bit_for_bit(f
             xpos[:, 1] = rng.normal(size=4)
             travelled = rng.uniform(0.0, 2.0)
             moved = np.full((4, 3), np.nan)
-            kernels.road_followers(xpos, wheels, side > 0, travelled, profile.front_axle_x, profile.spacing,
+            road_followers(xpos, wheels, side > 0, travelled, profile.front_axle_x, profile.spacing,
                                    fade_in, profile.grid[0], profile.grid[1], moved, mocap)  # fmt: skip
             expected = profile.height(travelled + xpos[:, 0], side)
             assert moved[mocap, 2].tolist() == expected.tolist()

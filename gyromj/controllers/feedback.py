@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -38,14 +37,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gyromj import kernels
-from gyromj.controllers.estimator import FilterDesign, KalmanFilter, design_filter
+from gyromj.compiled import bind
+from gyromj.controllers import period
+from gyromj.controllers.estimator import ROWS, FilterDesign, KalmanFilter, design_filter
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
 from gyromj.errors import ConfigError
 from gyromj.model import FREE_BASE, Scene, platform_on_free_base, sensor_slice
 from gyromj.names import CORRECTION_MOTORS, SPIN_JOINTS
-from gyromj.rotations import euler
 from gyromj.scenario import scenario_dir
 from gyromj.sensors import SensorSuite
 from gyromj.summary import Part
@@ -113,330 +112,266 @@ def believe_inertias(model: mujoco.MjModel, scene: Scene) -> None:
     model.body_inertia[:] *= 1.0 + scene.scenario.control.model_inertia_error
 
 
-def euler_rates(angles, body_rate) -> tuple[float, float, float]:
-    """The z-y-x Euler angles' rates [roll, pitch, yaw] of a body at angles [roll, pitch, yaw] turning at
-    body_rate (body axes x, y, z), rad/s."""
-    roll, pitch, _ = angles
-    wx, wy, wz = body_rate
-    s, c, tan = math.sin(roll), math.cos(roll), math.tan(pitch)
-    return (wx + (s * wy + c * wz) * tan, c * wy - s * wz, (s * wy + c * wz) / math.cos(pitch))
+def period_layout(model: mujoco.MjModel, ff_model: mujoco.MjModel, mount: str) -> period.Layout:
+    """Where the control period reads and writes: the run model's sensors and motors, the feedforward
+    model's joints (the run's model, or the realisable loop's free-base platform: both name their joints
+    as the scene does)."""
+
+    def addresses(values) -> np.ndarray:  # int64, the type the kernels are compiled for (MuJoCo's are int32)
+        return np.array(values, dtype=np.int64)
+
+    def qpos(j: str) -> int:
+        return int(ff_model.joint(j).qposadr[0])
+
+    def dof(j: str) -> int:
+        return int(ff_model.joint(j).dofadr[0])
+
+    def sensor(name: str) -> int:
+        return sensor_slice(model, name).start
+
+    gimbal_x = [SUBSYSTEM_JOINTS.index(j) for j in GYRO_JOINTS]
+    return period.Layout(
+        gimbal_sensors=addresses([sensor(f"{j}_{kind}") for kind in ("angle", "rate") for j in GYRO_JOINTS]),
+        gimbal_x=addresses(gimbal_x + [period.RATE + i for i in gimbal_x]),
+        platform_x=addresses([SUBSYSTEM_JOINTS.index(j) for j in PLATFORM_AXES]),
+        platform_axis=addresses(list(PLATFORM_AXES.values())),
+        platform_quat=sensor("platform_attitude"),
+        platform_gyro=sensor("platform_imu_gyro"),
+        base_quat=sensor(f"{mount}_attitude"),
+        base_gyro=sensor(f"{mount}_imu_gyro"),
+        base_angacc=sensor(f"{mount}_angacc"),
+        platform_q=addresses([qpos(j) for j in PLATFORM_AXES]),
+        platform_v=addresses([dof(j) for j in PLATFORM_AXES]),
+        gyro_q=addresses([qpos(j) for j in GYRO_JOINTS]),
+        gyro_v=addresses([dof(j) for j in GYRO_JOINTS]),
+        motor_dofs=addresses([dof(j) for j in CORRECTION_MOTORS]),  # (each motor is named as its joint)
+        motor_ids=addresses([model.actuator(a).id for a in CORRECTION_MOTORS]),
+    )
+
+
+def period_design(scene: Scene, believed: Scene, gains: Gains) -> period.Design:
+    """The control period's constants: -K, the motors' limits, the friction feedforward's friction loss (the
+    controller's belief of each motor joint's), the switches of control.mode, the ideal sensors' errors."""
+    s, c, m = scene.scenario, scene.scenario.control, scene.model
+    motor_ids = [m.actuator(a).id for a in CORRECTION_MOTORS]
+    motor_dofs = [m.joint(j).dofadr[0] for j in CORRECTION_MOTORS]
+    friction = believed.model.dof_frictionloss[motor_dofs] if c.friction_feedforward else np.zeros(len(motor_dofs))
+    return period.Design(
+        minus_K=np.ascontiguousarray(-gains.K),
+        limits=m.actuator_ctrlrange[motor_ids, 1].copy(),
+        friction=np.ascontiguousarray(friction, dtype=float),
+        friction_velocity=float(c.friction_velocity),
+        dt=float(s.sim.ctrl_dt),
+        feedforward=c.mode in ("feedforward", "both"),
+        friction_feedforward=bool(c.friction_feedforward),
+        correction=c.mode in ("correction", "both"),
+        cone=c.reference == "cone",
+        angle_bias=float(c.angle_bias),
+        rate_bias=float(c.rate_bias),
+        angle_noise=bool(c.angle_noise),
+        rate_noise=bool(c.rate_noise),
+    )
+
+
+def feedforward_model(believed: Scene, free_base: bool) -> mujoco.MjModel:
+    """The model mj_inverse runs on: the controller's belief of the scene, or (the realisable loop) the gyro
+    platform alone on a free base that the base IMU's readings drive (:func:`gyromj.model.platform_on_free_base`),
+    so that the programmed control needs nothing of the launcher's true state. Coulomb friction off (the
+    engine's friction loss is a constraint, without an inverse), and sensors off (mj_inverse would compute
+    them for nothing; qfrc_inverse is bit for bit the same)."""
+    if free_base:
+        model = platform_on_free_base(believed)
+        believe_inertias(model, believed)
+    else:
+        model = copy.deepcopy(believed.model)
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS | mujoco.mjtDisableBit.mjDSBL_SENSOR
+    return model
 
 
 class PlatformController:
-    """The controller of one run (stateful: statistics, noise generator)."""
+    """The controller of one run (a run component). Its data: the LQR design (``gains``), the control
+    period's :class:`~gyromj.controllers.period.Layout`, :class:`~gyromj.controllers.period.Design` and
+    :class:`~gyromj.controllers.period.Work` (``layout``, ``design``, ``work``), the noise generator, and for
+    the realisable loop its sensors and filter; its behaviour: the period's functions of
+    :mod:`gyromj.controllers.period`, called once a period."""
 
     def __init__(self, scene: Scene, weights: tuple[np.ndarray, np.ndarray] | None = None):
         """weights: (Q, R) to use instead of control.weights (the tuner's candidates)."""
         s = scene.scenario
+        c = s.control
         self.scene = scene
-        self.mode = s.control.mode
+        self.mode = c.mode
         self.ctrl_dt = s.sim.ctrl_dt
+        self.state_source = c.state_source
         believed = controller_model(scene)
         self.linearization = controlled_subsystem(believed)
         if weights is None:
             q, r, self.weights_source = load_weights(scene)
         else:
             (q, r), self.weights_source = weights, "given"
-        self.gains: Gains = design(self.linearization.A, self.linearization.B, q, r, self.ctrl_dt, s.control.design)
-        m = scene.model
-        self.motor_ids = np.array([m.actuator(a).id for a in CORRECTION_MOTORS])
-        self.limits = m.actuator_ctrlrange[self.motor_ids, 1].copy()
-        # Feedforward model: the controller's belief, Coulomb friction off.
-        self.ff_model = copy.deepcopy(believed.model)
-        self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
-        # Nor its sensors: mj_inverse would compute them for nothing (qfrc_inverse is bit for bit the same).
-        self.ff_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
-        self.ff_data = mujoco.MjData(self.ff_model)
-        # Programmed control of the friction: the model's friction loss on each motor's joint.
-        motor_dofs = np.array([m.joint(j).dofadr[0] for j in CORRECTION_MOTORS])
-        self.friction = believed.model.dof_frictionloss[motor_dofs].copy() if s.control.friction_feedforward else None
-        self.friction_velocity = s.control.friction_velocity
-        # (addresses as int64, the type gyromj.kernels are compiled for: MuJoCo's own are int32)
-        self.s_dofs = np.array([m.joint(j).dofadr[0] for j in SUBSYSTEM_JOINTS], dtype=np.int64)
-        self.s_qadr = np.array([m.joint(j).qposadr[0] for j in SUBSYSTEM_JOINTS], dtype=np.int64)
-        # Motor k drives SUBSYSTEM_JOINTS[motor_joint[k]] (motor names are their joints' names).
-        self.motor_joint = np.array([SUBSYSTEM_JOINTS.index(a) for a in CORRECTION_MOTORS])
-
-        # Where each state comes from, resolved once (x: angles of SUBSYSTEM_JOINTS, then their rates).
-        self.gyro_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in GYRO_JOINTS])
-        self.gyro_angle = np.array([sensor_slice(m, f"{j}_angle").start for j in GYRO_JOINTS])
-        self.gyro_rate = np.array([sensor_slice(m, f"{j}_rate").start for j in GYRO_JOINTS])
-        self.platform_pos = np.array([SUBSYSTEM_JOINTS.index(j) for j in PLATFORM_AXES])
-        self.platform_axis = np.array(list(PLATFORM_AXES.values()))
-        self.ff_platform_q = self.s_qadr[self.platform_pos]
-        self.ff_platform_v = self.s_dofs[self.platform_pos]
-        self.ff_gyro_q = self.s_qadr[self.gyro_pos]
-        self.ff_gyro_v = self.s_dofs[self.gyro_pos]
-        self.platform_quat = sensor_slice(m, "platform_attitude")
-        self.platform_gyro = sensor_slice(m, "platform_imu_gyro")
-        mount = s.platform.mount
-        self.base_quat = sensor_slice(m, f"{mount}_attitude")
-        self.base_gyro = sensor_slice(m, f"{mount}_imu_gyro")
-        self.base_angacc = sensor_slice(m, f"{mount}_angacc")
-        self.base_angacc_local = np.empty(3)
-        self.rng = np.random.default_rng(s.seed + 1)
-        self.noise = (s.control.angle_noise, s.control.rate_noise)
-        self.bias = (s.control.angle_bias, s.control.rate_bias)
-        c = s.control
+        self.gains: Gains = design(self.linearization.A, self.linearization.B, q, r, self.ctrl_dt, c.design)
         self.cone = (c.cone_half_angle, 2 * np.pi * c.cone_frequency) if c.reference == "cone" else None
-        # Where the state comes from: the ideal sensors, or the realisable ones read raw or filtered.
-        self.state_source = c.state_source
+
+        self.ff_model = feedforward_model(believed, free_base=self.state_source != "ideal")
+        self.ff_data = mujoco.MjData(self.ff_model)
+        self.layout = period_layout(scene.model, self.ff_model, s.platform.mount)
+        self.design = period_design(scene, believed, self.gains)
+        # u_p and u_k are written where the logs read them
+        self.work = period.new_work()._replace(u_p=scene.control.feedforward, u_k=scene.control.correction)
+        self.reference_now = np.zeros((3, 3))  # the period's reference (at rest: the zeros, never written)
+
+        # The ideal sensors' noise, NOISE_BLOCK periods drawn at once (see _noise).
+        self.rng = np.random.default_rng(s.seed + 1)
+        self.noise_scales = np.array([c.angle_noise] * 7 + [c.rate_noise] * 7)
+        self.noise_block = np.zeros((NOISE_BLOCK, 14))
+        self.noise_row = NOISE_BLOCK if (c.angle_noise or c.rate_noise) else -1
+
+        # The realisable loop: its sensors, the filter, the free base's inputs.
         self.sensors = SensorSuite(scene) if self.state_source != "ideal" else None
-        self.filter_design: FilterDesign | None = None
-        self.filter: KalmanFilter | None = None
         self.delay_periods = round(s.sensors.delay / self.ctrl_dt)
+        self.filter_design: FilterDesign | None = None
         if self.state_source == "estimator":
             self.filter_design = design_filter(self.linearization, s.sensors, self.ctrl_dt)
+        self.filter: KalmanFilter | None = None
         self.last_pickoffs: np.ndarray | None = None
         self.last_correction = np.zeros(len(CORRECTION_MOTORS))
         self.reading = None  # the period's realisable measurements (gyromj.sensors.Reading)
-        self.estimation_sq = np.zeros(3)
-        # statistics (gyromj.kernels.account): the running figures, each motor's peak command and saturated periods
-        self.figures = np.zeros(6)
-        self.figures[kernels.INITIAL_ERROR] = np.nan  # none yet
-        self.saturated = np.zeros(len(CORRECTION_MOTORS))
-        self.peak_command = np.zeros(len(CORRECTION_MOTORS))
-        # The per-period path, resolved once: index arrays fused, views of the arrays kept (a property
-        # read of MjData makes a new numpy view each time), constants made once.
-        self.direct_x = np.concatenate([self.gyro_pos, 7 + self.gyro_pos])
-        self.direct_sensor = np.concatenate([self.gyro_angle, self.gyro_rate])
-        self.motor_dofs = self.s_dofs[self.motor_joint]
-        self.axis_order = tuple(self.platform_axis.tolist())
-        self.at_rest = np.zeros(3)  # the fixed reference's angle, rate and acceleration, never written
-        self.x_p_at_rest = np.zeros(14)
-        self.feedforward_on = self.mode in ("feedforward", "both")
-        self.correction_on = self.mode in ("correction", "both")
-        dd = self.ff_data
-        # the state mj_inverse reads (not ctrl: the inverse gives the whole generalised force, actuation and all)
-        self.ff_arrays = (dd.qpos, dd.qvel, dd.qacc, dd.mocap_pos, dd.mocap_quat)
-        self.ff_qfrc = dd.qfrc_inverse
-        # For gyromj.kernels: addresses as int64 arrays, -K once, the period's outputs written in place.
-        self.quat_at, self.gyro_at = self.platform_quat.start, self.platform_gyro.start
-        self.base_at = np.array([self.base_quat.start, self.base_gyro.start, self.base_angacc.start])
-        self.desired_at = np.concatenate([self.ff_platform_q, self.ff_platform_v, self.ff_gyro_q, self.ff_gyro_v])
-        self.minus_K = np.ascontiguousarray(-self.gains.K)
-        self.switches = np.array(
-            [self.feedforward_on, self.friction is not None, self.correction_on, self.cone is not None]
-        )
-        self.friction_of_motor = self.friction if self.friction is not None else np.zeros(len(CORRECTION_MOTORS))
-        angle_noise, rate_noise = self.noise
-        self.errors = np.array([*self.bias, bool(angle_noise), bool(rate_noise)], dtype=float)
-        self.noise_scales = np.array([angle_noise] * 7 + [rate_noise] * 7)
-        self.noise_on = bool(angle_noise or rate_noise)
-        self.noise_block, self.noise_row = np.zeros((NOISE_BLOCK, 14)), NOISE_BLOCK if self.noise_on else -1
-        self.x = np.empty(14)
-        # u_p and u_k are written where the logs read them
-        self.u_p, self.u_k = scene.control.feedforward, scene.control.correction
-        self.tanh_arg, self.friction_tanh = np.zeros(len(CORRECTION_MOTORS)), np.zeros(len(CORRECTION_MOTORS))
-        if self.state_source != "ideal":
-            self._use_free_base(believed)
+        if self.sensors is not None:
+            fm = self.ff_model
+            self.spin_dofs = np.array([fm.joint(j).dofadr[0] for j in SPIN_JOINTS])
+            self.spin_rates = np.array([s.gyro1.spin_rate, s.gyro2.spin_rate])
+            self.free_q, self.free_v = fm.joint(FREE_BASE).qposadr[0], fm.joint(FREE_BASE).dofadr[0]
+            self.gravity = fm.opt.gravity.copy()
+            self.linear_acc = np.empty(3)
         self.bound: mujoco.MjData | None = None  # the run's data whose views are kept (see _bind)
 
-    def _use_free_base(self, believed: Scene) -> None:
-        """The realisable loop's feedforward model: the gyro platform alone on a free base, which the base
-        IMU's readings drive (:func:`gyromj.model.platform_on_free_base`), so that the programmed control
-        needs nothing of the launcher's true state; the controller's belief in the inertias as above."""
-        s = believed.scenario
-        fm = platform_on_free_base(believed)
-        believe_inertias(fm, believed)
-        fm.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS | mujoco.mjtDisableBit.mjDSBL_SENSOR
-        self.ff_model, self.ff_data = fm, mujoco.MjData(fm)
-        qadr = {fm.joint(i).name: fm.jnt_qposadr[i] for i in range(fm.njnt)}
-        dofadr = {fm.joint(i).name: fm.jnt_dofadr[i] for i in range(fm.njnt)}
-        platform = [SUBSYSTEM_JOINTS[i] for i in self.platform_pos]
-        gyros = [SUBSYSTEM_JOINTS[i] for i in self.gyro_pos]
-        self.ff_platform_q = np.array([qadr[j] for j in platform])
-        self.ff_platform_v = np.array([dofadr[j] for j in platform])
-        self.ff_gyro_q = np.array([qadr[j] for j in gyros])
-        self.ff_gyro_v = np.array([dofadr[j] for j in gyros])
-        self.motor_dofs = np.array([dofadr[j] for j in CORRECTION_MOTORS], dtype=np.int64)  # named as their joints
-        # the rotors at their commanded speed (the spin motors' speed loops hold it)
-        self.spin_dofs = np.array([dofadr[j] for j in SPIN_JOINTS])
-        self.spin_rates = np.array([s.gyro1.spin_rate, s.gyro2.spin_rate])
-        self.free_q, self.free_v = qadr[FREE_BASE], dofadr[FREE_BASE]
-        self.gravity = fm.opt.gravity.copy()
-        self.linear_acc = np.empty(3)
-        dd = self.ff_data
-        self.ff_arrays = (dd.qpos, dd.qvel, dd.qacc, dd.mocap_pos, dd.mocap_quat)
-        self.ff_qfrc = dd.qfrc_inverse
-
     def _bind(self, d: mujoco.MjData) -> None:
-        """Keep views of d's arrays for the per-period path (again whenever another MjData is given)."""
+        """Keep views of d's arrays, and the period's kernels bound to their types (again whenever another
+        MjData is given)."""
         self.bound = d
         self.sd = d.sensordata
-        self.d_arrays = (d.qpos, d.qvel, d.qacc, d.mocap_pos, d.mocap_quat)
+        self.run_frame, self.ff_frame = period.frame(d), period.frame(self.ff_data)
         self.d_ctrl = d.ctrl
-        # gyromj.kernels' arguments that stay for the run: ideal_state's (after sd, before the noise's row) and
-        # feedforward_inputs' (after sd, before the reference)
-        self.state_args = (
-            self.direct_sensor,
-            self.direct_x,
-            self.platform_pos,
-            self.quat_at,
-            self.gyro_at,
-            self.errors,
-            self.noise_block,
-            self.x,
-            self.estimation_sq,
-        )
-        self.inverse_args = (
-            *self.d_arrays,
-            *self.ff_arrays,
-            self.base_at,
-            self.desired_at,
-            self.platform_axis,
-            self.motor_dofs,
-            self.friction_velocity,
-            self.base_angacc_local,
-            self.tanh_arg,
-        )
+        self.qfrc_inverse = self.ff_data.qfrc_inverse
+        lay, des, work, ref = self.layout, self.design, self.work, self.reference_now
+        self._ideal_inputs = bind(period.ideal_inputs, self.sd, self.noise_block[0], self.run_frame, self.ff_frame,
+                                  ref, lay, des, work)  # fmt: skip
+        self._command = bind(period.command, self.qfrc_inverse, self.d_ctrl, ref, 0.0, lay, des, work)
 
     # ---------------------------------------------------------------------------------------------
 
-    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Desired inertial platform [roll, pitch, yaw], rates and accelerations at time t."""
-        if self.cone is None:
-            zero = np.zeros(3)
-            return zero, zero.copy(), zero.copy()
-        a, w = self.cone  # (yaw, pitch) on a circle of radius a: sinusoids in quadrature
-        angle = np.array([0.0, a * np.sin(w * t), a * np.cos(w * t)])
-        rate = np.array([0.0, a * w * np.cos(w * t), -a * w * np.sin(w * t)])
-        acc = -(w**2) * angle
-        return angle, rate, acc
+    def reference(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """The desired inertial platform [roll, pitch, yaw], their rates and accelerations at time t, (3, 3)
+        by row, into out (default self.reference_now, the period's; the zeros without a cone)."""
+        out = self.reference_now if out is None else out
+        if self.cone is not None:
+            a, w = self.cone  # (yaw, pitch) on a circle of radius a: sinusoids in quadrature
+            out[0] = [0.0, a * np.sin(w * t), a * np.cos(w * t)]
+            out[1] = [0.0, a * w * np.cos(w * t), -a * w * np.sin(w * t)]
+            out[2] = -(w**2) * out[0]
+        return out
+
+    def _reference_state(self, t: float) -> np.ndarray:
+        """x_p at time t (before t = 0, the reference at t = 0), a new array."""
+        x_p = np.zeros(14)
+        if self.cone is not None:
+            period.reference_state(self.reference(max(t, 0.0), np.zeros((3, 3))), self.layout, x_p)
+        return x_p
 
     def measured_state(self, d: mujoco.MjData) -> np.ndarray:
         """x in the order of SUBSYSTEM_JOINTS (angles, then rates), from the sensors of
-        ``control.state_source`` (the ideal ones: gyromj.kernels.ideal_state, into self.x, which the next
-        call overwrites)."""
+        ``control.state_source`` (the ideal ones: into self.work.x, which the next call overwrites)."""
         if d is not self.bound:
             self._bind(d)
         if self.sensors is not None:
             return self._realisable_state(d)
-        kernels.ideal_state(self.sd, *self.state_args, self._noise_row())
-        return self.x
+        period.ideal_state(self.sd, self._noise(), self.layout, self.design, self.work)
+        return self.work.x
 
-    def _noise_row(self) -> int:
-        """This period's row of ideal-sensor noise in self.noise_block (7 angles, then 7 rates; -1 without
-        noise). The block holds NOISE_BLOCK periods, drawn at once: the generator's stream in the order of
-        one draw a period (the angles', then the rates', of those that are on), each value loc + scale z as
-        Generator.normal makes it."""
+    def _noise(self) -> np.ndarray:
+        """This period's ideal-sensor noise (7 angles, then 7 rates; not read without noise). The block holds
+        NOISE_BLOCK periods, drawn at once: the generator's stream in the order of one draw a period (the
+        angles', then the rates', of those that are on), each value loc + scale z as Generator.normal makes it."""
         row = self.noise_row
+        if row < 0:
+            return self.noise_block[0]
         if row == NOISE_BLOCK:
             on = self.noise_scales != 0
             z = self.rng.standard_normal((NOISE_BLOCK, int(on.sum())))
             self.noise_block[:, on] = 0.0 + self.noise_scales[on] * z
             row = 0
-        if row >= 0:
-            self.noise_row = row + 1
-        return row
+        self.noise_row = row + 1
+        return self.noise_block[row]
 
     def _realisable_state(self, d: mujoco.MjData) -> np.ndarray:
         """x from the realisable sensors (and the attitude's error against the truth, for the figure)."""
         x = self._from_readings(d)
-        error = x[self.platform_pos] - euler(*self.sd[self.platform_quat].tolist())  # the truth, for the figure
-        self.estimation_sq += error * error
+        truth = period.euler(*self.sd[self.layout.platform_quat : self.layout.platform_quat + 4].tolist())
+        error = x[self.layout.platform_x] - np.array(truth)[self.layout.platform_axis]
+        self.work.estimation_sq[:] += error * error
+        return x
+
+    def _readings_state(self, reading, last_pickoffs: np.ndarray) -> np.ndarray:
+        """x as read: pick-offs, their first difference with last_pickoffs, the platform's attitude and rate."""
+        x = np.empty(14)
+        period.readings_state(reading.pickoffs, last_pickoffs, reading.platform_attitude, reading.platform_rate,
+                              self.layout, self.design, x)  # fmt: skip
         return x
 
     def _from_readings(self, d: mujoco.MjData) -> np.ndarray:
         """x as read ("sensors": the gimbal rates by the pick-offs' first difference), or the Kalman
         filter's estimate ("estimator")."""
         reading = self.reading = self.sensors.read(d)
-        if self.filter_design is not None:
-            # The model's rate states are the attitude angles' derivatives: the rate gyro's body rates turned
-            # into them (at the cone's 50 mrad the two differ by angle x rate, 8e-3 rad/s).
-            y = np.concatenate(
-                [
-                    {
-                        "pickoffs": reading.pickoffs,
-                        "encoders": reading.platform_attitude,
-                        "platform_rate": euler_rates(reading.platform_attitude, reading.platform_rate),
-                    }[row]
-                    for row in self.filter_design.rows
-                ]
-            )
-            # The filter follows the deviation from the reference, which the programmed control drives
-            # and the correction alone corrects: the readings' reference is that of their own time.
-            measured_at = self.bound.time - self.delay_periods * self.ctrl_dt
-            y = y - self.filter_design.C @ self._reference_state(measured_at)
-            if self.filter is None:  # started from the first readings, the gimbals' rates at rest
-                x0 = np.zeros(14)
-                x0[self.gyro_pos] = reading.pickoffs
-                x0[self.platform_pos] = reading.platform_attitude[self.platform_axis]
-                x0[7 + self.platform_pos] = euler_rates(reading.platform_attitude, reading.platform_rate)
-                x0 -= self._reference_state(measured_at)
-                self.filter = KalmanFilter(self.filter_design, x0, self.delay_periods)
-            return self.filter.step(y, self.last_correction) + self._reference_state(self.bound.time)
-        x = np.empty(14)
-        x[self.gyro_pos] = reading.pickoffs
-        last = reading.pickoffs if self.last_pickoffs is None else self.last_pickoffs
-        x[7 + self.gyro_pos] = (reading.pickoffs - last) / self.ctrl_dt
-        self.last_pickoffs = reading.pickoffs
-        x[self.platform_pos] = reading.platform_attitude[self.platform_axis]
-        x[7 + self.platform_pos] = euler_rates(reading.platform_attitude, reading.platform_rate)
-        return x
-
-    def _reference_state(self, t: float) -> np.ndarray:
-        """x_p at time t: the reference's platform angles and rates, the gyros at their null (before
-        t = 0, the reference at t = 0)."""
-        if self.cone is None:
-            return self.x_p_at_rest
-        ref, ref_rate, _ = self.reference(max(t, 0.0))
-        return self._state_of_reference(ref, ref_rate)
-
-    def _state_of_reference(self, ref: np.ndarray, ref_rate: np.ndarray) -> np.ndarray:
-        """x_p of the reference's platform angles and rates, the gyros at their null."""
-        x_p = np.zeros(14)
-        x_p[self.platform_pos] = ref[self.platform_axis]
-        x_p[7 + self.platform_pos] = ref_rate[self.platform_axis]
-        return x_p
+        if self.filter_design is None:
+            last = reading.pickoffs if self.last_pickoffs is None else self.last_pickoffs
+            self.last_pickoffs = reading.pickoffs
+            return self._readings_state(reading, last)
+        as_read = self._readings_state(reading, reading.pickoffs)  # (the gimbals' rates are not measured)
+        y = np.concatenate([as_read[ROWS[row]] for row in self.filter_design.rows])
+        # The filter follows the deviation from the reference, which the programmed control drives and the
+        # correction alone corrects: the readings' reference is that of their own time.
+        measured_at = self.bound.time - self.delay_periods * self.ctrl_dt
+        y = y - self.filter_design.C @ self._reference_state(measured_at)
+        if self.filter is None:  # started from the first readings, the gimbals' rates at rest
+            self.filter = KalmanFilter(self.filter_design, as_read - self._reference_state(measured_at),
+                                       self.delay_periods)  # fmt: skip
+        return self.filter.step(y, self.last_correction) + self._reference_state(self.bound.time)
 
     def _measured_base_into_model(self) -> None:
         """The free base from the base IMU alone: its integrated attitude; its rate gyro's rate and that
         rate's derivative by difference (body axes, as the free joint's); its accelerometer's specific force f,
         turned to the world, plus gravity: the linear acceleration a = R f + g of the mount's centre of
         mass, where the IMU is."""
-        qpos, qvel, qacc = self.ff_arrays[:3]
-        r, q, v = self.reading, self.free_q, self.free_v
-        qpos[q + 3 : q + 7] = self.sensors.base_quat
-        qvel[v + 3 : v + 6] = r.base_rate
+        ff, r, q, v = self.ff_frame, self.reading, self.free_q, self.free_v
+        ff.qpos[q + 3 : q + 7] = self.sensors.base_quat
+        ff.qvel[v + 3 : v + 6] = r.base_rate
         mujoco.mju_rotVecQuat(self.linear_acc, r.base_accel, self.sensors.base_quat)
-        qacc[v : v + 3] = self.linear_acc + self.gravity
-        qacc[v + 3 : v + 6] = r.base_angacc
-        qvel[self.spin_dofs] = self.spin_rates
+        ff.qacc[v : v + 3] = self.linear_acc + self.gravity
+        ff.qacc[v + 3 : v + 6] = r.base_angacc
+        ff.qvel[self.spin_dofs] = self.spin_rates
 
-    def _feedforward_inputs(self, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> None:
-        """The state mj_inverse reads for the desired motion on the current base motion: the run's own
-        (ideal sensors: gyromj.kernels.feedforward_inputs), or the free base the base IMU's readings drive."""
-        if self.reading is None:
-            kernels.feedforward_inputs(self.sd, *self.inverse_args, ref, ref_rate, ref_acc)
-            return
-        self._measured_base_into_model()
-        qpos, qvel, qacc = self.ff_arrays[:3]
-        r = self.reading
-        a = self.platform_axis  # small angles: joint = inertial - base, about the same axis
-        qpos[self.ff_platform_q] = ref[a] - r.base_attitude[a]
-        qvel[self.ff_platform_v] = ref_rate[a] - r.base_rate[a]
-        qacc[self.ff_platform_v] = ref_acc[a] - r.base_angacc[a]
-        qpos[self.ff_gyro_q] = 0.0  # the gyros held at their null, at rest in the platform
-        qvel[self.ff_gyro_v] = 0.0
-        qacc[self.ff_gyro_v] = 0.0
-        np.divide(qvel[self.motor_dofs], self.friction_velocity, out=self.tanh_arg)
-
-    def feedforward(self, d: mujoco.MjData, ref: np.ndarray, ref_rate: np.ndarray, ref_acc: np.ndarray) -> np.ndarray:
-        """u_p: the motor torques mj_inverse finds for the desired motion on the current base motion, plus,
-        with the friction feedforward, the bearings' Coulomb friction along the desired relative motion,
-        smoothed near rest (into self.u_p)."""
+    def feedforward(self, d: mujoco.MjData, reference: np.ndarray) -> np.ndarray:
+        """u_p's inverse: the state mj_inverse reads for the desired motion (reference, (3, 3)) on the current
+        base motion — the run's own (ideal sensors), or the free base the base IMU's readings drive — then
+        mj_inverse and the friction feedforward's tanh. Returns the generalised force (qfrc_inverse)."""
         if d is not self.bound:
             self._bind(d)
-        self._feedforward_inputs(ref, ref_rate, ref_acc)
+        if self.reading is None:
+            period.feedforward_inputs(self.sd, self.run_frame, self.ff_frame, reference, self.layout, self.design,
+                                      self.work)  # fmt: skip
+        else:
+            self._measured_base_into_model()
+            r = self.reading
+            period.desired_joints(reference, r.base_attitude, r.base_rate, r.base_angacc, self.layout, self.ff_frame)
+            period.friction_arguments(self.ff_frame, self.layout, self.design, self.work)
         self._inverse()
-        return self.u_p
+        return self.qfrc_inverse
 
     def _inverse(self) -> None:
         """mj_inverse on the feedforward model, and the friction feedforward's tanh of its joint rates."""
         mujoco.mj_inverse(self.ff_model, self.ff_data)
-        if self.friction is not None:
-            np.tanh(self.tanh_arg, out=self.friction_tanh)  # numpy's tanh: the one the figures were made with
+        if self.design.friction_feedforward:
+            np.tanh(self.work.tanh_arg, out=self.work.friction_tanh)  # numpy's tanh: the figures were made with it
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         self.before_step(d)
@@ -445,69 +380,42 @@ class PlatformController:
         """Set d.ctrl of the seven correction motors for this control period (a run component)."""
         if d is not self.bound:
             self._bind(d)
-        if self.cone is None:
-            ref = ref_rate = ref_acc = self.at_rest
-            x_p = self.x_p_at_rest
-        else:
-            ref, ref_rate, ref_acc = self.reference(d.time)
-            x_p = self._state_of_reference(ref, ref_rate)
+        reference = self.reference(d.time)
         if self.sensors is None:  # the ideal sensors: the state and the inverse's input in one call
-            x = self.x
-            kernels.ideal_inputs(self.sd, *self.state_args, self._noise_row(), self.feedforward_on,
-                                 *self.inverse_args, ref, ref_rate, ref_acc)  # fmt: skip
-            if self.feedforward_on:
+            self._ideal_inputs(self.sd, self._noise(), self.run_frame, self.ff_frame, reference, self.layout,
+                               self.design, self.work)  # fmt: skip
+            if self.design.feedforward:
                 self._inverse()
         else:
-            x = self.measured_state(d)
-            if self.feedforward_on:
-                self.feedforward(d, ref, ref_rate, ref_acc)
-        u_k = self.u_k
-        kernels.command(
-            self.ff_qfrc,
-            self.motor_dofs,
-            self.friction_of_motor,
-            self.friction_tanh,
-            self.minus_K,
-            x,
-            x_p,
-            self.switches,
-            self.u_p,
-            u_k,
-            self.d_ctrl,
-            self.motor_ids,
-            d.time,
-            self.ctrl_dt,
-            self.limits,
-            self.platform_pos,
-            self.figures,
-            self.peak_command,
-            self.saturated,
-        )
+            period.copy(self.measured_state(d), self.work.x)
+            if self.design.feedforward:
+                self.feedforward(d, reference)
+        self._command(self.qfrc_inverse, self.d_ctrl, reference, d.time, self.layout, self.design, self.work)
         if self.filter is not None:
-            self.last_correction = u_k.copy()  # the filter's model input of the next period
+            self.last_correction = self.work.u_k.copy()  # the filter's model input of the next period
         if self.cone is not None:  # (at rest the record's reference stays the zeros it was made with)
             record = self.scene.control
-            record.reference[:3], record.reference[3:] = ref, ref_rate
+            record.reference[:3], record.reference[3:] = reference[0], reference[1]
 
     @property
     def periods(self) -> int:
-        return int(self.figures[kernels.PERIODS])
+        return int(self.work.figures[period.PERIODS])
 
     @property
     def itae(self) -> float:
         """integral of t |e| dt, rad s^2"""
-        return float(self.figures[kernels.ITAE])
+        return float(self.work.figures[period.ITAE])
 
     @property
     def excess(self) -> float:
         """integral of sum_k max(0, |u_k| / u_max,k - 1) dt, s"""
-        return float(self.figures[kernels.EXCESS])
+        return float(self.work.figures[period.EXCESS])
 
     def summary(self) -> ControlFigures:
         """The control figures of the run."""
         n = max(self.periods, 1)
-        figures = self.figures
-        initial_error, last_unsettled = figures[kernels.INITIAL_ERROR], float(figures[kernels.LAST_UNSETTLED])
+        figures = self.work.figures
+        initial_error, last_unsettled = figures[period.INITIAL_ERROR], float(figures[period.LAST_UNSETTLED])
         displaced = bool(initial_error >= 1e-3)  # nan (no period ran): False
         settled = displaced and last_unsettled < self.periods * self.ctrl_dt - 1e-9
         return ControlFigures(
@@ -526,10 +434,10 @@ class PlatformController:
                 if displaced
                 else "no initial displacement of at least 1 mrad to settle from"
             ),
-            max_abs_torque_nm={a: float(v) for a, v in zip(CORRECTION_MOTORS, self.peak_command)},
-            saturation_fraction={a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.saturated)},
+            max_abs_torque_nm={a: float(v) for a, v in zip(CORRECTION_MOTORS, self.work.peak_command)},
+            saturation_fraction={a: float(v / n) for a, v in zip(CORRECTION_MOTORS, self.work.saturated)},
             # the largest attitude error after 0.5 s over the cone's half-angle (None without a cone)
-            tracking_error_rel=float(figures[kernels.TRACKING_PEAK]) / self.cone[0] if self.cone is not None else None,
+            tracking_error_rel=float(figures[period.TRACKING_PEAK]) / self.cone[0] if self.cone is not None else None,
             state_source=self.state_source,
             estimation_rms_error_rad=self._estimation_error(),
         )
@@ -539,9 +447,9 @@ class PlatformController:
         their norm [rad]."""
         if not self.periods:
             return None
-        rms = np.sqrt(self.estimation_sq / self.periods)
+        rms = np.sqrt(self.work.estimation_sq / self.periods)
         names = ("roll", "pitch", "yaw")
-        out = {names[a]: float(rms[i]) for i, a in enumerate(self.axis_order)}
+        out = {names[a]: float(rms[i]) for i, a in enumerate(self.layout.platform_axis.tolist())}
         out["total"] = float(np.sqrt((rms * rms).sum()))
         return out
 
