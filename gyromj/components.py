@@ -23,10 +23,10 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from gyromj.compiled import njit, warm_up_with
+from gyromj.compiled import bind, njit, warm_up_with
 from gyromj.model import Scene
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
-from gyromj.road import RoadProfile, road_followers
+from gyromj.road import Followers, RoadProfile, road_followers
 from gyromj.summary import GyroDriftFigures, Part, PeakFigures
 
 
@@ -61,9 +61,11 @@ class RoadDriver:
         self.left = self.side > 0
         if s.road.profile == "iso8608":
             p = self.profile
-            self.grid = (p.front_axle_x, p.spacing, float(s.road.fade_in), p.grid[0], p.grid[1])
+            grid = (p.front_axle_x, p.spacing, float(s.road.fade_in), p.grid[0], p.grid[1])
         else:
-            self.grid = (0.0, 1.0, 0.0, np.zeros(1), np.zeros(1))
+            grid = (0.0, 1.0, 0.0, np.zeros(1), np.zeros(1))
+        self.followers = Followers(self.wheels.astype(np.int64), self.left, self.mocap, *grid)
+        self.move = None  # road_followers bound to the run's types (on the first period)
 
     def heights(self, data: mujoco.MjData) -> np.ndarray:
         """Road height under each wheel (fl, fr, rl, rr) at the current time, m."""
@@ -73,7 +75,9 @@ class RoadDriver:
     def before_step(self, data: mujoco.MjData) -> None:
         xpos, travelled = data.xpos, self.speed * data.time
         if self.compiled:
-            road_followers(xpos, self.wheels, self.left, travelled, *self.grid, data.mocap_pos, self.mocap)
+            if self.move is None:
+                self.move = bind(road_followers, xpos, travelled, self.followers, data.mocap_pos)
+            self.move(xpos, travelled, self.followers, data.mocap_pos)
             return
         pos = xpos[self.wheels]  # keep each tyre spring vertical under its wheel
         pos[:, 2] = self.profile.height(travelled + pos[:, 0], self.side)

@@ -151,6 +151,7 @@ class TransformTree:
         nbody = m.nbody
         self.q_index = np.array([a for _, _, a, _ in self.rotors] + self.gimbal_adr)
         self.sites = self.mount_sites.reshape(-1)
+        self.picked = Picked(self.q_index.astype(np.int64), self.attitude.start, self.sites.astype(np.int64))
         sizes = {
             "time": 1,
             "xpos": 3 * nbody,
@@ -165,21 +166,8 @@ class TransformTree:
 
     def record(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         """A snapshot's raw values into rows[i] (one compiled copy; the poses are computed later)."""
-        transform_row(
-            d.time,
-            d.xpos,
-            d.xquat,
-            d.xmat,
-            d.qpos,
-            self.q_index,
-            d.sensordata,
-            self.attitude.start,
-            self.scene.control.reference,
-            d.site_xpos,
-            self.sites,
-            rows,
-            i,
-        )
+        poses = Poses(d.xpos, d.xquat, d.xmat, d.qpos, d.sensordata, d.site_xpos)
+        transform_row(d.time, poses, self.picked, self.scene.control.reference, rows, i)
 
     def unpack(self, row: np.ndarray) -> Snapshot:
         """The snapshot a recorded row holds."""
@@ -468,41 +456,39 @@ def _road_entity(scene: Scene, stamp: fm.Timestamp) -> fm.SceneEntity:
 # Compiled (gyromj.compiled): one call a period
 
 
-@warm_up_with(
-    lambda: (
-        0.0,
-        np.zeros((1, 3)),
-        np.zeros((1, 4)),
-        np.zeros((1, 9)),
-        np.zeros(1),
-        np.zeros(1, dtype=np.int64),
-        np.eye(1, 8)[0],
-        0,
-        np.zeros(3),
-        np.zeros((1, 3)),
-        np.zeros(1, dtype=np.int64),
-        np.zeros((1, 28)),
-        0,
-    )
-)
+class Poses(NamedTuple):
+    """The arrays of an MjData a transform snapshot reads (views)."""
+
+    xpos: np.ndarray
+    xquat: np.ndarray
+    xmat: np.ndarray
+    qpos: np.ndarray
+    sensordata: np.ndarray
+    site_xpos: np.ndarray
+
+
+class Picked(NamedTuple):
+    """What a snapshot picks of them: qpos[q_index], the attitude quaternion at sensordata[attitude_at], and
+    site_xpos[sites]."""
+
+    q_index: np.ndarray
+    attitude_at: int
+    sites: np.ndarray
+
+
+def _transform_example() -> tuple:
+    poses = Poses(np.zeros((1, 3)), np.zeros((1, 4)), np.zeros((1, 9)), np.zeros(1), np.eye(1, 8)[0], np.zeros((1, 3)))
+    picked = Picked(np.zeros(1, dtype=np.int64), 0, np.zeros(1, dtype=np.int64))
+    return 0.0, poses, picked, np.zeros(3), np.zeros((1, 28)), 0
+
+
+@warm_up_with(_transform_example)
 @njit
-def transform_row(
-    t: float,
-    xpos: np.ndarray,
-    xquat: np.ndarray,
-    xmat: np.ndarray,
-    qpos: np.ndarray,
-    q_index: np.ndarray,
-    sd: np.ndarray,
-    attitude_at: int,
-    reference: np.ndarray,
-    site_xpos: np.ndarray,
-    sites: np.ndarray,
-    rows: np.ndarray,
-    i: int,
-) -> None:
-    """gyromj.foxscene.TransformTree's rows[i]: t, every body's xpos, xquat and xmat, qpos[q_index], the
-    attitude quaternion sd[attitude_at:attitude_at + 4], reference[:3], then site_xpos[sites]."""
+def transform_row(t: float, poses: Poses, picked: Picked, reference: np.ndarray, rows: np.ndarray, i: int) -> None:
+    """TransformTree's rows[i]: t, every body's xpos, xquat and xmat, qpos[q_index], the attitude quaternion
+    sensordata[attitude_at:attitude_at + 4], reference[:3], then site_xpos[sites]."""
+    xpos, xquat, xmat, qpos, sd, site_xpos = poses
+    q_index, attitude_at, sites = picked
     n = 0
     rows[i, n] = t
     n += 1

@@ -23,6 +23,7 @@ coefficient at wavenumber n is c(n): equal at long waves, independent at short o
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,39 +118,40 @@ class RoadProfile:
 # Compiled (gyromj.compiled): one call a period
 
 
-@warm_up_with(
-    lambda: (
+class Followers(NamedTuple):
+    """The road followers' fixed data for :func:`road_followers`: wheels (4,) the wheels' body ids; left (4,)
+    whether each is on the left track; mocap (4,) each follower's mocap id; start: where the profile starts
+    (the front axle at t = 0) [m]; spacing: the grid's spacing [m]; fade_in: the length the profile rises
+    over [m] (0: a step at start); left_track, right_track: the tracks' heights on the grid [m]."""
+
+    wheels: np.ndarray
+    left: np.ndarray
+    mocap: np.ndarray
+    start: float
+    spacing: float
+    fade_in: float
+    left_track: np.ndarray
+    right_track: np.ndarray
+
+
+def _followers_example() -> tuple:
+    i = np.zeros(1, dtype=np.int64)
+    return (
         np.zeros((1, 3)),
-        np.zeros(1, dtype=np.int64),
-        np.zeros(1, dtype=bool),
         0.0,
-        0.0,
-        1.0,
-        0.0,
-        np.zeros(1),
-        np.zeros(1),
+        Followers(i, np.zeros(1, dtype=bool), i, 0.0, 1.0, 0.0, np.zeros(1), np.zeros(1)),
         np.zeros((1, 3)),
-        np.zeros(1, dtype=np.int64),
     )
-)
+
+
+@warm_up_with(_followers_example)
 @njit
-def road_followers(
-    xpos: np.ndarray,
-    wheels: np.ndarray,
-    left: np.ndarray,
-    travelled: float,
-    start: float,
-    spacing: float,
-    fade_in: float,
-    left_track: np.ndarray,
-    right_track: np.ndarray,
-    mocap_pos: np.ndarray,
-    mocap: np.ndarray,
-) -> None:
-    """Each road follower under its wheel (mocap_pos[mocap[i]] at xpos[wheels[i]]'s x, y) at the height of
+def road_followers(xpos: np.ndarray, travelled: float, f: Followers, mocap_pos: np.ndarray) -> None:
+    """Each road follower under its wheel (mocap_pos[f.mocap[i]] at xpos[f.wheels[i]]'s x, y) at the height of
     an ISO 8608 road at distance travelled + x: gyromj.road.RoadProfile.height, operation for operation.
-    The profile starts at start (the front axle at t = 0), linear between the grid's points spacing
-    apart, and rises over fade_in by 1/2 - 1/2 cos(pi u / fade_in) (0: a step at start)."""
+    The profile starts at f.start, linear between the grid's points f.spacing apart, and rises over
+    f.fade_in by 1/2 - 1/2 cos(pi u / fade_in) (0: a step at start)."""
+    wheels, left, mocap, start, spacing, fade_in, left_track, right_track = f
     n = wheels.shape[0]
     u = np.empty(n)
     z = np.empty(n)

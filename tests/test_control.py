@@ -229,3 +229,22 @@ def test_feedforward_torques_match_the_closed_forms_at_the_start_of_a_cone():
     # the platform stands (6e-11 N m at a pedestal CoM 0.35 m up, 5.7e-10 at 0.197 m), against 0.089 N m
     # (1.6e8x); 1e7 leaves 16x
     assert abs(u["gyro1_outer"]) > 1e7 * abs(u["gyro1_inner"])
+
+
+def test_the_free_base_feedforward_carries_the_rotors_momentum():
+    # The realisable loop's programmed control runs mj_inverse on the platform alone on a free base, whose
+    # rotors it sets to their commanded speed: at the cone's start gyro 1's rotor (momentum H along x)
+    # pitched at q = a w needs its outer torquer to supply -H q, as in the ideal loop (the closed form above).
+    # The base IMU reads the base at rest to its noise (navigation grade: 1e-6 rad/s against a w = 0.16
+    # rad/s); 1 % holds the frames' coupling (0.4 % measured in the ideal loop).
+    s = scenario(
+        "control.mode='feedforward'", "control.friction_feedforward=false", "control.state_source='sensors'",
+        name="conical-scan",
+    )  # fmt: skip
+    scene = build(s)
+    controller = PlatformController(scene)
+    controller.before_step(scene.make_data())
+    u = dict(zip(CORRECTION_MOTORS, scene.control.feedforward))
+    a, w = s.control.cone_half_angle, 2 * np.pi * s.control.cone_frequency
+    h = s.gyro1.rotor_polar_inertia * s.gyro1.spin_rate
+    assert u["gyro1_outer"] == pytest.approx(-h * a * w, rel=1e-2)

@@ -144,3 +144,20 @@ def test_with_no_writable_cache_folder_a_run_compiles_and_says_so_in_one_line(tm
     )
     assert done.returncode == 0, done.stderr
     assert done.stderr.count(compiled.NO_CACHE) == 1 and "Traceback" not in done.stderr
+
+
+def test_no_compiled_kernel_takes_more_than_eight_parameters():
+    # structured arguments (named tuples of arrays): a kernel's parameters say what it works on, a few of
+    # them; adding a quantity is a field of the tuple, not a new positional argument in every caller
+    import ast
+    from pathlib import Path
+
+    import gyromj
+
+    counts = {}
+    for path in Path(gyromj.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and any("njit" in ast.unparse(d) for d in node.decorator_list):
+                counts[f"{path.name}:{node.name}"] = len(node.args.args)
+    assert len(counts) >= 15  # the walk found the kernels
+    assert {name: n for name, n in counts.items() if n > 8} == {}

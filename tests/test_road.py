@@ -8,7 +8,7 @@ from scipy import integrate, signal
 
 from gyromj.components import RoadDriver
 from gyromj.parameters import iso8608_gd0
-from gyromj.road import RoadProfile, coherence, iso8608_psd, road_followers
+from gyromj.road import Followers, RoadProfile, coherence, iso8608_psd, road_followers
 
 from helpers import scenario
 
@@ -159,8 +159,8 @@ def test_the_run_loops_compiled_road_equals_the_vectorised_profile_bit_for_bit(f
             xpos[:, 1] = rng.normal(size=4)
             travelled = rng.uniform(0.0, 2.0)
             moved = np.full((4, 3), np.nan)
-            road_followers(xpos, wheels, side > 0, travelled, profile.front_axle_x, profile.spacing,
-                                   fade_in, profile.grid[0], profile.grid[1], moved, mocap)  # fmt: skip
+            grid = (profile.front_axle_x, profile.spacing, fade_in, profile.grid[0], profile.grid[1])
+            road_followers(xpos, travelled, Followers(wheels, side > 0, mocap, *grid), moved)
             expected = profile.height(travelled + xpos[:, 0], side)
             assert moved[mocap, 2].tolist() == expected.tolist()
             assert moved[mocap, :2].tolist() == xpos[:, :2].tolist()
