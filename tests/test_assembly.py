@@ -6,12 +6,14 @@ from __future__ import annotations
 import ast
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 import tomllib
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
@@ -59,26 +61,155 @@ RUNS = {
 }
 
 
-def _same(before, after, path: str, changed: dict[str, str]) -> None:
-    """after holds every value of before, equal, except the keys of ``changed`` (which say what they
-    became); keys in ADDED may be new."""
+class Tol(NamedTuple):
+    """How far a float may be from its golden: |got - golden| <= abs + rel * |golden|."""
+
+    rel: float = 0.0
+    abs: float = 0.0
+
+
+# Each float of a golden within its tolerance, not to the bit: a run's floats differ in their last bits from
+# one CPU to another (FMA, SIMD widths, OpenBLAS's kernel per CPU, MuJoCo's own code paths) and the
+# differences grow along a trajectory. Set from the spread measured (docs/goldens.md: AMD EPYC against the
+# Intel recording, and on it across OpenBLAS's kernels, numpy's SIMD levels and numba's target CPU), the
+# largest of the three runs in brackets, with a margin of 10-100x; a 1 % change of a physical parameter
+# moves each group by far more (docs/goldens.md, "What a change of the physics moves").
+TOLERANCES: dict[str, Tol] = {
+    # The closed loop's spectral radius from the discrete Riccati equation (LAPACK through OpenBLAS): the
+    # battlefield's, at the launcher's equilibrium that the scene solves for, differs most [2.4e-10].
+    "lqr_spectral_radius": Tol(rel=1e-8),
+    # The controlled platform's error figures: the whole run's motion feeds each, and round-off in the
+    # loop's every period stays at round-off's order times the loop's gain [2.7e-8 relative].
+    "platform_rms_error_rad": Tol(rel=1e-6),
+    "platform_peak_error_rad": Tol(rel=1e-6),
+    "platform_itae_rad_s2": Tol(rel=1e-6),
+    "tracking_error_rel": Tol(rel=1e-6),
+    # The controlled platform's isolation in dB (an absolute dB is a relative amplitude: 1e-4 dB is
+    # 1.2e-5) [1.7e-6 dB on the curve, 9.3e-7 dB at the named frequencies].
+    "isolation_db": Tol(abs=1e-4),
+    "isolation_curve_db.isolation_db": Tol(abs=1e-4),
+    # The motors' and torquers' peaks: one sample's value, the largest of a signal the LQR's gains
+    # multiply [5.6e-7].
+    "max_abs_torque_nm": Tol(rel=1e-5),
+    "peak_torque_nm": Tol(rel=1e-5),
+    # The bodies' peak angles: the platform's, pedestal's, turret's and vehicle's [2.6e-8]; ...
+    "peak_angle_rad": Tol(rel=1e-6),
+    # ... the gyros' gimbal angles, 0.3-7 mrad peaks of the precession that the loop's residual drives,
+    # differ most of the controlled figures [1.3e-6].
+    **{f"peak_angle_rad.{gyro}_{frame}": Tol(rel=3e-5) for gyro in ("gyro1", "gyro2") for frame in ("inner", "outer")},
+    # The pedestal's motion on its mounts: the road drives it and the platform's motion hardly loads it
+    # [5.3e-13; 0 where the base is still].
+    "pedestal_rms_angle_rad": Tol(rel=1e-9),
+    # The companion run with control off: the free platform sticks and slips in its bearings' Coulomb
+    # friction, and where it sticks or slips turns round-off into 1e-4 of its figures [1.6e-4 relative;
+    # 6.0e-4 dB on the curve, 1.6e-4 dB at the named frequencies].
+    "platform_rms_error_rad_control_off": Tol(rel=2e-3),
+    "isolation_db_control_off": Tol(abs=3e-3),
+    "isolation_curve_db.control_off_db": Tol(abs=1e-2),
+}
+# Floats compared exactly: the same arithmetic on every IEEE-754 CPU, measured equal on each variant.
+EXACT_FLOATS = {
+    "sim_time_s",  # the timesteps' sum: correctly rounded additions of one number
+    "isolation_curve_db.frequency_hz",  # Welch's grid, k / window: given, not simulated
+    "launcher_window_s",  # the scenario's times
+    "launches",  # the release times are the scenario's; no missile fires in 5 s (no thrust, no exit)
+    "saturation_fraction",  # a ratio of counts: no motor comes near its limit in these runs (0 in each)
+}
+
+
+def tolerance_key(path: str) -> str:
+    """The TOLERANCES or EXACT_FLOATS key of a leaf: its path without list indices, or the nearest key above
+    it that has one (else its top-level key)."""
+    parts = re.sub(r"\[\d+\]", "", path).split(".")
+    for n in range(len(parts), 0, -1):
+        key = ".".join(parts[:n])
+        if key in TOLERANCES or key in EXACT_FLOATS:
+            return key
+    return parts[0]
+
+
+def golden(name: str) -> tuple[dict, dict[str, str]]:
+    """A run's golden summary, (figures, changed): the first recording, with the figures the frame fixes
+    moved taken from their recording; ``changed`` says which keys became what since (``"null"``)."""
+    before = json.loads((BEFORE / f"{name}.json").read_text())
+    changed = {}
+    if name == "release":  # the initial weights never settle in 5 s: reported as its length before
+        changed["settling_time_s"] = "null"
+    else:  # no initial displacement to settle from: `settled` was false, and is unmeasured now
+        changed["settled"] = "null"
+    if name == "battlefield-5s":
+        # The salvo starts at 20 s: the launcher's window holds no sample in 5 s, and one seed has no
+        # spread. The first release reported 0 for each; they are unmeasured now, with the reason.
+        for body in ("pedestal", "turret"):
+            for axis in ("pitch", "tilt"):
+                key = f"sigma_accel_{body}_{axis}_rad_s2"
+                changed.update({key: "null", f"{key}_spread": "null", f"launcher_per_seed.0.{key}": "null"})
+    recorded = json.loads((AFTER_FIXES / f"{name}.json").read_text())
+    moved = {key: recorded[key] for key in MOVED_BY_FIXES if key in before}
+    return {**before, **moved}, changed
+
+
+def _compare(before, after, path: str, changed: dict[str, str], problems: list[str]) -> None:
+    """after holds every value of before, equal (floats within their tolerance), except the keys of
+    ``changed`` (which say what they became); keys in ADDED may be new. Each difference is added to
+    ``problems``."""
     if isinstance(before, dict):
-        assert isinstance(after, dict), path
-        assert set(after) - set(before) <= ADDED, f"{path}: new keys {set(after) - set(before)}"
+        if not isinstance(after, dict):
+            problems.append(f"{path}: {before!r} -> {after!r}")
+            return
+        if not set(after) - set(before) <= ADDED:
+            problems.append(f"{path}: new keys {set(after) - set(before) - ADDED}")
         for key, value in before.items():
             if key in WALL_CLOCK:
                 continue
-            _same(value, after[key], f"{path}.{key}" if path else key, changed)
+            leaf = f"{path}.{key}" if path else key
+            if key not in after:
+                problems.append(f"{leaf}: missing")
+            else:
+                _compare(value, after[key], leaf, changed, problems)
     elif isinstance(before, list):
-        assert isinstance(after, list) and len(after) == len(before), path
+        if not (isinstance(after, list) and len(after) == len(before)):
+            problems.append(f"{path}: {len(before)} items -> {after!r}")
+            return
         for i, (b, a) in enumerate(zip(before, after)):
-            _same(b, a, f"{path}[{i}]", changed)
+            _compare(b, a, f"{path}[{i}]", changed, problems)
     elif path in changed:
-        assert changed[path] == "null" and after is None, f"{path}: {before!r} -> {after!r}"
+        if not (changed[path] == "null" and after is None):
+            problems.append(f"{path}: {before!r} -> {after!r}")
     elif path == "lqr_weights" and "/" in str(before):  # a bundled weights file: where it is installed varies
-        assert Path(after).name == Path(before).name
-    else:
-        assert after == before, f"{path}: {before!r} -> {after!r}"
+        if Path(after).name != Path(before).name:
+            problems.append(f"{path}: {before!r} -> {after!r}")
+    elif isinstance(before, float) and tolerance_key(path) not in EXACT_FLOATS:
+        key = tolerance_key(path)
+        tol = TOLERANCES.get(key)
+        if tol is None:
+            problems.append(f"{path}: a float with no tolerance ({key} in neither TOLERANCES nor EXACT_FLOATS)")
+        elif not (isinstance(after, float) and abs(after - before) <= tol.abs + tol.rel * abs(before)):
+            diff = f" (rel {abs(after - before) / abs(before):.2g})" if isinstance(after, float) and before else ""
+            problems.append(f"{path}: {before!r} -> {after!r}{diff}, beyond {key}'s {tol}")
+    elif type(after) is not type(before) or after != before:  # strings, states, counts, EXACT_FLOATS
+        problems.append(f"{path}: {before!r} -> {after!r}")
+
+
+def beyond_tolerance(expected: dict, after: dict, changed: dict[str, str]) -> list[str]:
+    """Every difference of ``after`` from its golden that the test fails on."""
+    problems: list[str] = []
+    _compare(expected, after, "", changed, problems)
+    return problems
+
+
+def float_leaves(expected, after, changed: dict[str, str], path: str = ""):
+    """(path, golden, got) for each float of the golden that ``after`` has as a float (for the script's
+    measurement of the spread)."""
+    if isinstance(expected, dict) and isinstance(after, dict):
+        for key, value in expected.items():
+            if key not in WALL_CLOCK and key in after:
+                yield from float_leaves(value, after[key], changed, f"{path}.{key}" if path else key)
+    elif isinstance(expected, list) and isinstance(after, list) and len(after) == len(expected):
+        for i, (b, a) in enumerate(zip(expected, after)):
+            yield from float_leaves(b, a, changed, f"{path}[{i}]")
+    elif isinstance(expected, float) and isinstance(after, float) and path not in changed:
+        yield path, expected, after
 
 
 @pytest.fixture(scope="module")
@@ -94,29 +225,18 @@ def command_line_summaries(tmp_path_factory):
 
 @pytest.mark.parametrize("name", list(RUNS))
 def test_summaries_equal_those_before_the_redesign(command_line_summaries, name):
-    before = json.loads((BEFORE / f"{name}.json").read_text())
+    # equal: strings, states and counts exactly, each float within its tolerance (docs/goldens.md)
     after = command_line_summaries[name]
-    changed = {}
-    if name == "release":  # the initial weights never settle in 5 s: reported as its length before
-        changed["settling_time_s"] = "null"
-    else:  # no initial displacement to settle from: `settled` was false, and is unmeasured now
-        changed["settled"] = "null"
+    expected, changed = golden(name)
     if name == "battlefield-5s":
-        # The salvo starts at 20 s: the launcher's window holds no sample in 5 s, and one seed has no
-        # spread. The first release reported 0 for each; they are unmeasured now, with the reason.
-        for body in ("pedestal", "turret"):
-            for axis in ("pitch", "tilt"):
-                key = f"sigma_accel_{body}_{axis}_rad_s2"
-                changed.update({key: "null", f"{key}_spread": "null", f"launcher_per_seed.0.{key}": "null"})
         assert set(after["unmeasured"]) == {k for k in changed if not k.startswith("launcher_per_seed")} | {
             "settling_time_s",  # no initial displacement: null before, and now with its reason
             "tracking_error_rel",  # no cone
         }
         assert [launch["state"] for launch in after["launches"]] == ["latched"] * 4  # not fired
-    recorded = json.loads((AFTER_FIXES / f"{name}.json").read_text())
-    moved = {key: recorded[key] for key in MOVED_BY_FIXES if key in before}
-    assert moved["platform_rms_error_rad"] != before["platform_rms_error_rad"]  # the fixes did move it
-    _same({**before, **moved}, after, "", changed)
+    before = json.loads((BEFORE / f"{name}.json").read_text())
+    assert expected["platform_rms_error_rad"] != before["platform_rms_error_rad"]  # the fixes did move it
+    assert beyond_tolerance(expected, after, changed) == []
 
 
 def test_run_study_returns_what_the_command_line_prints(command_line_summaries):
