@@ -1,0 +1,19 @@
+"""The ``gyromj`` command line (the console script ``gyromj``, ``python -m gyromj``).
+
+Exit status: 0 success, 2 bad input (one line naming the field, the rule and the value), 3 the physics
+diverged (the message names MuJoCo's warning and the simulated time), 4 an output could not be written
+(a full or read-only disk: one line, the partial log kept as FILE.partial), 130 / 143 interrupted by
+SIGINT / SIGTERM (every log closed). The package imports nothing heavy until a subcommand runs.
+
+Its modules: :mod:`gyromj.cli.parser` (every subcommand's options and :func:`main`, the error boundary),
+:mod:`gyromj.cli.common` (the exit codes, the one-line-error parser, what the commands share), and the
+commands by group: :mod:`gyromj.cli.run`, :mod:`gyromj.cli.inspection` (scenarios, params, info, plot,
+export-mjcf, view), :mod:`gyromj.cli.models` (linearize, compare, paper-model), :mod:`gyromj.cli.studies`
+(tune, sweep; bench, calibrate, accuracy and reproduce parse their own arguments).
+"""
+
+from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser, plain
+from gyromj.cli.parser import main, make_parser
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "Parser", "main",
+           "make_parser", "plain"]  # fmt: skip

@@ -1,0 +1,235 @@
+"""The command line's parser and its error boundary: every subcommand and its options, and
+:func:`main`, which turns every failure into its exit status and one line.
+
+The commands themselves are in the modules of this package by group (:mod:`gyromj.cli.run`,
+:mod:`gyromj.cli.inspection`, :mod:`gyromj.cli.models`, :mod:`gyromj.cli.studies`); bench, calibrate,
+accuracy and reproduce parse their own arguments (each study's ``main``). Nothing heavy is imported
+until a subcommand runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from gyromj.cli import inspection, models, run, studies
+from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser
+
+
+def make_parser() -> argparse.ArgumentParser:
+    from gyromj.names import DEFAULT_SCENARIO
+
+    parser = Parser(
+        prog="gyromj",
+        description="Gyro-stabilised platform on the elastic launcher of a self-propelled AA missile system (MuJoCo).",
+    )
+    parser.add_argument("--version", action="version", version=f"gyromj {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    parser.subcommands = sub.choices  # name -> its parser
+
+    def scenario_args(p: argparse.ArgumentParser, default: str = DEFAULT_SCENARIO) -> None:
+        p.add_argument(
+            "scenario",
+            nargs="?",
+            default=default,
+            help=f"bundled scenario name or path of a .toml file (default: {default})",
+        )
+        p.add_argument(
+            "--set",
+            action="append",
+            metavar="KEY=VALUE",
+            help="override a parameter by its dotted key, e.g. --set pedestal.mass=450 (repeatable)",
+        )
+
+    p = sub.add_parser("run", help="run a scenario headless and print its summary")
+    scenario_args(p)
+    p.add_argument("--out", metavar="FILE.mcap", help="MCAP log of the run (default: a new file under runs/)")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing outputs (log, --summary-json, --record-pedestal) once complete")  # fmt: skip
+    p.add_argument("--no-log", action="store_true", help="write no MCAP log (benchmarks)")
+    p.add_argument("--companion-logs", action="store_true",
+                   help="also log each companion run (control-off, extra seeds) beside the run's log; their "
+                        "figures are in the summary without")  # fmt: skip
+    p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="port of --live, on 127.0.0.1 only (1024-65535, default 8765)")  # fmt: skip
+    p.add_argument(
+        "--signal-rate",
+        type=float,
+        metavar="HZ",
+        help="signal logging rate (default 50 Hz, which viewers plot smoothly; 1000, the control rate, for analysis)",
+    )
+    p.add_argument("--tf-rate", type=float, metavar="HZ", help="transform logging rate (default: 50 Hz)")
+    p.add_argument("--magnify", type=float, metavar="X",
+                   help="magnification of the platform's and gimbals' deviations in the log's close-up twin "
+                        "(default 100: 1 mrad shows as 0.1 rad)")  # fmt: skip
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
+    p.add_argument("--seed", type=int, metavar="N", help="seed (overrides the scenario)")
+    p.add_argument("--summary-json", metavar="FILE", help="write the summary figures to FILE as JSON")
+    p.add_argument(
+        "--record-pedestal", metavar="FILE.npz", help="record the pedestal's inertial motion (for excitation.source)"
+    )
+    p.set_defaults(func=run.cmd_run)
+
+    p = sub.add_parser("scenarios", help="list the bundled scenarios")
+    p.set_defaults(func=inspection.cmd_scenarios)
+
+    p = sub.add_parser("params", help="print the resolved parameter set with units and sources")
+    scenario_args(p)
+    p.set_defaults(func=inspection.cmd_params)
+
+    p = sub.add_parser("linearize", help="the engine's linear model of the gyro platform, its LQR and poles")
+    scenario_args(p)
+    p.add_argument("--out", metavar="FILE.npz|FILE.mat", help="export A, B, E, K, names and the operating point")
+    p.add_argument("--bode", metavar="DIR", help="draw the disturbance rejection (base rate to platform rate)")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.set_defaults(func=models.cmd_linearize)
+
+    p = sub.add_parser("tune", help="search LQR weights on simulated runs, from the paper's initial ones")
+    p.add_argument("scenario", help="bundled scenario name or path of a .toml file (a search runs it many times)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each evaluation [s]")
+    p.add_argument("--seeds", default="0", metavar="N,N", help="training seeds (default 0)")
+    p.add_argument("--evaluations", type=int, default=60, metavar="N", help="most evaluations (default 60)")
+    p.add_argument("--out", metavar="FILE", help="weights file to write (default SCENARIO.weights.toml)")
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: seeds + 1, at most the cores)"
+    )
+    p.add_argument("--cluster", metavar="ADDRESS", help="evaluate on an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.set_defaults(func=studies.cmd_tune, seed=None)
+
+    p = sub.add_parser("sweep", help="run a scenario over a parameter grid and seeds, in parallel; a results table")
+    scenario_args(p)
+    p.add_argument("--grid", action="append", metavar="KEY=V1,V2,...", help="values of one key (repeatable)")
+    p.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per grid point: seed .. seed+N-1")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the results table and run records")
+    p.add_argument("--logs", action="store_true", help="also write each run's MCAP log under DIR/logs/")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
+    p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
+    p.set_defaults(func=studies.cmd_sweep, seed=None)
+
+    p = sub.add_parser("compare", help="the nonlinear scene against the engine's and the paper's linear models")
+    scenario_args(p, default="release")
+    p.add_argument("--amplitudes", default="0.001,0.01,0.05,0.1", metavar="A1,A2", help="initial displacements [rad]")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and MCAP logs")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.set_defaults(func=models.cmd_compare, seed=None)
+
+    p = sub.add_parser("paper-model", help="the paper's linear model (4.1-4.2) against the engine's, entry by entry")
+    scenario_args(p)
+    p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.set_defaults(func=models.cmd_paper_model)
+
+    p = sub.add_parser("bench", help="speed against the bare engine, logging overhead, sweep throughput, memory",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
+
+    p = sub.add_parser("calibrate", help="the launcher's four figures (paper Figs. 6-7) from its spectra, in a second",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.calibrate.main
+
+    p = sub.add_parser("accuracy", help="the physics timestep by a study: closed-form laws and figures per timestep",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.accuracy.main
+
+    p = sub.add_parser("reproduce", help="every study of the paper and a report (report.md) against its claims",
+                       add_help=False)  # fmt: skip
+    p.set_defaults(func=None)  # main() hands its arguments to gyromj.reproduce.main
+
+    p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
+    p.add_argument("log", metavar="FILE.mcap")
+    p.set_defaults(func=inspection.cmd_info)
+
+    p = sub.add_parser("plot", help="PNG figures of an MCAP log")
+    p.add_argument("log", metavar="FILE.mcap")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
+    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.set_defaults(func=inspection.cmd_plot)
+
+    p = sub.add_parser("export-mjcf", help="write the resolved scene (numbers, operating point) as one MJCF file")
+    scenario_args(p)
+    p.add_argument("out", metavar="OUT.xml", help="the MJCF file to write")
+    p.add_argument("--force", action="store_true", help="replace an existing OUT.xml (once the new one is complete)")
+    p.set_defaults(func=inspection.cmd_export_mjcf)
+
+    p = sub.add_parser("view", help="open MuJoCo's interactive viewer (needs a display)")
+    scenario_args(p)
+    p.set_defaults(func=inspection.cmd_view)
+    return parser
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("gyromj")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The error boundary of every subcommand: bad input exits 2 with one line, a divergence 3, an
+    interruption 128 + the signal (130 for Ctrl-C), never with a traceback."""
+    from gyromj.errors import OutputWriteError, PhysicsError
+
+    argv = sys.argv[1:] if argv is None else argv
+    command = argv[0] if argv else "gyromj"
+    try:
+        if command == "bench":
+            from gyromj.bench import main as bench
+
+            return bench(argv[1:])
+        if command == "calibrate":
+            from gyromj.calibrate import main as calibrate
+
+            return calibrate(argv[1:])
+        if command == "accuracy":
+            from gyromj.accuracy import main as accuracy
+
+            return accuracy(argv[1:])
+        if command == "reproduce":
+            from gyromj.reproduce import main as reproduce
+
+            return reproduce(argv[1:])
+        parser = make_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # named by the subcommand they were given to
+            parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+        return args.func(args)
+    except ValueError as exc:  # ConfigError and every other bad-input error
+        if _caused_by_interrupt(exc):
+            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except PhysicsError as exc:
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
+    except OutputWriteError as exc:
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+    except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (start-up, imports)
+        print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into `head` and the like
+        return 0
+    except Exception as exc:
+        # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
+        if _caused_by_interrupt(exc):
+            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = exc.__cause__ or exc.__context__
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
