@@ -427,17 +427,19 @@ def parse_ladder(text: str) -> tuple[float, ...]:
     return tuple(ladder)
 
 
-def main(argv: list[str] | None = None) -> int:
-    from gyromj.cli import Parser
-    from gyromj.outputs import check_folder, replacing_folder
-
-    parser = Parser(prog="gyromj accuracy", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``gyromj accuracy``'s options: the command line parses them, then calls :func:`run`."""
     parser.add_argument("--ladder", default=",".join(f"{h:.6g}" for h in LADDER), metavar="H,H,...",
                         help="timesteps [s], each dividing the 1 ms control period (default: %(default)s)")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     parser.add_argument("--out", metavar="DIR", help="write accuracy.json and accuracy.png to DIR (created)")
     parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``gyromj accuracy``: the study on the parsed arguments, its table printed (0, or ValueError on bad input)."""
+    from gyromj.outputs import check_folder, replacing_folder
+
     ladder = parse_ladder(args.ladder)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")

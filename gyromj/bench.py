@@ -194,24 +194,25 @@ def parallel_ceiling(scenario: str, duration: float) -> float:
 
 
 def peak_memory_mb(scenario: str, duration: float) -> float:
-    """Peak RSS [MB] of a logged ``gyromj run`` of that many simulated seconds, in its own process."""
-    with tempfile.TemporaryDirectory() as tmp:
-        code = (
-            "import resource, sys; from gyromj.cli import main; "
-            f"rc = main(['run', {scenario!r}, '--duration', '{duration!r}', '--out', {str(Path(tmp) / 'r.mcap')!r}, "
-            "'--set', 'sim.progress=false', '--set', 'study.seeds=1', '--set', 'study.control_off_baseline=false']); "
-            "print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(rc)"
-        )
-        # cwd: not the repository root, where `-c` would import the source tree instead of the package
-        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp)
-        out = run.stdout
-        return float(out.split("PEAK")[-1])
+    """Peak RSS [MB] of a logged ``gyromj run`` of that many simulated seconds, in its own process (the
+    program as a user starts it, ``python -m gyromj``; its peak from the kernel's account of it)."""
+    import os
+
+    with tempfile.TemporaryDirectory() as tmp, (Path(tmp) / "output.txt").open("w+") as output:
+        command = [sys.executable, "-m", "gyromj", "run", scenario, "--duration", repr(duration),
+                   "--out", str(Path(tmp) / "r.mcap"), "--set", "sim.progress=false", "--set", "study.seeds=1",
+                   "--set", "study.control_off_baseline=false"]  # fmt: skip
+        child = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, cwd=tmp)
+        _, status, usage = os.wait4(child.pid, 0)  # this child's own resource use, not every child's so far
+        child.returncode = os.waitstatus_to_exitcode(status)
+        if child.returncode:
+            output.seek(0)
+            raise subprocess.CalledProcessError(child.returncode, command, output.read())
+        return usage.ru_maxrss / 1024
 
 
-def main(argv: list[str] | None = None) -> int:
-    from gyromj.cli import Parser
-
-    parser = Parser(prog="gyromj bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``gyromj bench``'s options: the command line parses them, then calls :func:`run`."""
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs of each case; the best counts")
@@ -225,7 +226,10 @@ def main(argv: list[str] | None = None) -> int:
                              "engine at 1e-4 s over S")  # fmt: skip
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     parser.add_argument("--force", action="store_true", help="replace an existing --json file")
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``gyromj bench``: the cases timed on the parsed arguments, the table printed (0, or ValueError)."""
     from gyromj.controllers.feedback import load_weights
     from gyromj.controllers.linearize import controlled_subsystem
     from gyromj.controllers.lqr import design

@@ -26,7 +26,6 @@ import math
 import os
 import re
 import shlex
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -455,13 +454,8 @@ def binding_lines(binds: dict[str, dict], cost: float) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    from gyromj.cli import Parser
-    from gyromj.outputs import check_distinct, check_file, replacing, write_text
-    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load
-    from gyromj.spectral import launcher_spectra
-
-    parser = Parser(prog="gyromj calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``gyromj calibrate``'s options: the command line parses them, then calls :func:`run`."""
     parser.add_argument("scenario", nargs="?", default="launcher-vibration")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override")
     parser.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
@@ -485,7 +479,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--force", action="store_true", help="replace existing outputs (once the new ones are complete)"
     )
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    """``gyromj calibrate``: the figures (and with --fit the search) on the parsed arguments; argv, the
+    arguments as given, names the command in the header of the scenario --fit writes."""
+    from gyromj.outputs import check_distinct, check_file, replacing, write_text
+    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load
+    from gyromj.spectral import launcher_spectra
+
     if args.fit and not args.out:
         raise ValueError("--fit needs --out FILE.toml for the scenario with the parameters found")
     if args.out and not args.fit:
@@ -502,7 +504,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fit:
         tuning = {"generations": "--generations", "popsize": "--popsize", "workers": "--workers", "seed": "--seed",
                   "prior_weight": "--prior-weight", "polish": "--no-polish"}  # fmt: skip
-        given = [flag for dest, flag in tuning.items() if getattr(args, dest) != parser.get_default(dest)]
+        defaults = argparse.ArgumentParser(add_help=False)
+        add_arguments(defaults)
+        given = [flag for dest, flag in tuning.items() if getattr(args, dest) != defaults.get_default(dest)]
         if given:
             raise ValueError(f"{given[0]} tunes the search: give --fit with it")
     if args.out:
@@ -540,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
             args.polish,
         )
         found = overrides(values, objective.base, objective.carried)
-        command = " ".join(["gyromj", "calibrate", *(argv if argv is not None else sys.argv[2:])])
+        command = " ".join(["gyromj", "calibrate", *argv])
         header = (
             f"{s.name}, calibrated by `{command}`\n({args.generations} generation(s), population "
             f"{args.popsize} per parameter, seed {args.seed}, prior weight {args.prior_weight:g}"

@@ -239,7 +239,7 @@ def commit() -> str:
 
 def _run(cmd: list[str], log: Path) -> tuple[int, float]:
     start = time.perf_counter()
-    gyromj = [sys.executable, "-m", "gyromj.cli", *cmd[1:]]
+    gyromj = [sys.executable, "-m", "gyromj", *cmd[1:]]
     with log.open("w") as f:
         # cwd: the output folder, so that `-m` imports the installed package (not a source tree in the cwd)
         rc = subprocess.run(gyromj, stdout=f, stderr=subprocess.STDOUT, cwd=log.parent).returncode
@@ -348,16 +348,16 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
     return report
 
 
-def main(argv: list[str] | None = None) -> int:
-    from gyromj.cli import Parser
-
-    parser = Parser(prog="gyromj reproduce", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``gyromj reproduce``'s options: the command line parses them, then calls :func:`run`."""
     parser.add_argument("--out", required=True, metavar="DIR")
     parser.add_argument("--quick", action="store_true", help="shortened studies (tests)")
     parser.add_argument("--workers", type=int, default=2, help="studies run at once (default 2)")
     parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``gyromj reproduce``: every study into args.out, the report written (0, or ValueError on bad input)."""
     from gyromj.outputs import check_folder, replacing_folder
 
     if args.workers < 1:

@@ -5,7 +5,7 @@
 
 import sys
 
-from gyromj.reproduce import main
+from gyromj.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["reproduce", *sys.argv[1:]]))

@@ -9,7 +9,8 @@ Its modules: :mod:`gyromj.cli.parser` (every subcommand's options and :func:`mai
 :mod:`gyromj.cli.common` (the exit codes, the one-line-error parser, what the commands share), and the
 commands by group: :mod:`gyromj.cli.run`, :mod:`gyromj.cli.inspection` (scenarios, params, info, plot,
 export-mjcf, view), :mod:`gyromj.cli.models` (linearize, compare, paper-model), :mod:`gyromj.cli.studies`
-(tune, sweep; bench, calibrate, accuracy and reproduce parse their own arguments).
+(tune, sweep, and the entry into bench, calibrate, accuracy, reproduce: each study's ``add_arguments``
+and ``run``). The command line is the top layer: no module of gyromj below it imports it.
 """
 
 from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser, plain

@@ -3,8 +3,8 @@
 
 The commands themselves are in the modules of this package by group (:mod:`gyromj.cli.run`,
 :mod:`gyromj.cli.inspection`, :mod:`gyromj.cli.models`, :mod:`gyromj.cli.studies`); bench, calibrate,
-accuracy and reproduce parse their own arguments (each study's ``main``). Nothing heavy is imported
-until a subcommand runs.
+accuracy and reproduce take their own arguments (each study's ``add_arguments``). Nothing heavy is
+imported until a subcommand runs.
 """
 
 from __future__ import annotations
@@ -127,19 +127,19 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="speed against the bare engine, logging overhead, sweep throughput, memory",
                        add_help=False)  # fmt: skip
-    p.set_defaults(func=None)  # main() hands its arguments to gyromj.bench.main, which has its own parser
+    p.set_defaults(func=None)  # main() hands its arguments to studies.cmd_bench
 
     p = sub.add_parser("calibrate", help="the launcher's four figures (paper Figs. 6-7) from its spectra, in a second",
                        add_help=False)  # fmt: skip
-    p.set_defaults(func=None)  # main() hands its arguments to gyromj.calibrate.main
+    p.set_defaults(func=None)  # main() hands its arguments to studies.cmd_calibrate
 
     p = sub.add_parser("accuracy", help="the physics timestep by a study: closed-form laws and figures per timestep",
                        add_help=False)  # fmt: skip
-    p.set_defaults(func=None)  # main() hands its arguments to gyromj.accuracy.main
+    p.set_defaults(func=None)  # main() hands its arguments to studies.cmd_accuracy
 
     p = sub.add_parser("reproduce", help="every study of the paper and a report (report.md) against its claims",
                        add_help=False)  # fmt: skip
-    p.set_defaults(func=None)  # main() hands its arguments to gyromj.reproduce.main
+    p.set_defaults(func=None)  # main() hands its arguments to studies.cmd_reproduce
 
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
     p.add_argument("log", metavar="FILE.mcap")
@@ -180,22 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv else "gyromj"
     try:
-        if command == "bench":
-            from gyromj.bench import main as bench
-
-            return bench(argv[1:])
-        if command == "calibrate":
-            from gyromj.calibrate import main as calibrate
-
-            return calibrate(argv[1:])
-        if command == "accuracy":
-            from gyromj.accuracy import main as accuracy
-
-            return accuracy(argv[1:])
-        if command == "reproduce":
-            from gyromj.reproduce import main as reproduce
-
-            return reproduce(argv[1:])
+        if command in studies.OWN_PARSERS:  # their own --help: the arguments go to the study whole
+            return studies.OWN_PARSERS[command](argv[1:])
         parser = make_parser()
         args, extra = parser.parse_known_args(argv)
         if extra:  # named by the subcommand they were given to

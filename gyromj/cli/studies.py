@@ -1,5 +1,5 @@
-"""The studies: ``gyromj tune`` and ``sweep``, and ``bench``, ``calibrate``, ``accuracy`` and ``reproduce``
-(each with its own parser) are entered from :func:`gyromj.cli.parser.main`."""
+"""The studies: ``gyromj tune`` and ``sweep``, and the entry into ``bench``, ``calibrate``, ``accuracy`` and
+``reproduce`` (each study adds its own arguments and runs them)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from gyromj.cli.common import StopSignal, load_scenario, output_file, scenario_overrides
+from gyromj.cli.common import Parser, StopSignal, load_scenario, output_file, scenario_overrides
 
 
 def _seconds(value: float | None) -> str:
@@ -86,3 +86,40 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     executor.close()
     print(f"  {counts['ran']} ran ({counts['failed']} failed), {counts['skipped']} already done: {out / RESULTS}")
     return 0
+
+
+def _study_arguments(name: str, study, argv: list[str]) -> argparse.Namespace:
+    """A study's own arguments (its ``add_arguments``, its docstring as the --help), parsed as gyromj's."""
+    parser = Parser(
+        prog=f"gyromj {name}", description=study.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    study.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def cmd_bench(argv: list[str]) -> int:
+    from gyromj import bench
+
+    return bench.run(_study_arguments("bench", bench, argv))
+
+
+def cmd_calibrate(argv: list[str]) -> int:
+    from gyromj import calibrate
+
+    return calibrate.run(_study_arguments("calibrate", calibrate, argv), argv)
+
+
+def cmd_accuracy(argv: list[str]) -> int:
+    from gyromj import accuracy
+
+    return accuracy.run(_study_arguments("accuracy", accuracy, argv))
+
+
+def cmd_reproduce(argv: list[str]) -> int:
+    from gyromj import reproduce
+
+    return reproduce.run(_study_arguments("reproduce", reproduce, argv))
+
+
+# the studies with parsers of their own (heavy modules: imported when one runs), by command
+OWN_PARSERS = {"bench": cmd_bench, "calibrate": cmd_calibrate, "accuracy": cmd_accuracy, "reproduce": cmd_reproduce}
