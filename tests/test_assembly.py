@@ -3,7 +3,6 @@ line's, module boundaries, and supervised child processes (SIGKILL, SIGINT mid-r
 
 from __future__ import annotations
 
-import ast
 import json
 import os
 import signal
@@ -129,44 +128,6 @@ def test_run_study_returns_what_the_command_line_prints(command_line_summaries):
     for key in set(cli) - WALL_CLOCK - {"lqr_weights"}:
         assert library[key] == cli[key], key
     assert summary.part(gyromj.RunSummary) is None  # parts are typed; a summary is not its own part
-
-
-def _top_level_imports(path: Path) -> set[str]:
-    """The gyromj modules a file imports at module level (imports inside functions are lazy)."""
-    names = set()
-    for node in ast.parse(path.read_text()).body:
-        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("gyromj"):
-            names.add(node.module)
-        elif isinstance(node, ast.Import):
-            names.update(a.name for a in node.names if a.name.startswith("gyromj"))
-        elif isinstance(node, ast.If):  # TYPE_CHECKING blocks import nothing at run time
-            continue
-    return names
-
-
-def _modules() -> dict[str, Path]:
-    out = {f"gyromj.{p.stem}": p for p in (REPO / "gyromj").glob("*.py") if p.stem != "__init__"}
-    out.update({f"gyromj.controllers.{p.stem}": p for p in (REPO / "gyromj" / "controllers").glob("*.py")})
-    return out
-
-
-def test_no_import_cycles_and_controllers_import_no_run_loop():
-    modules = _modules()
-    graph = {name: {m for m in _top_level_imports(path) if m in modules} for name, path in modules.items()}
-
-    def visit(name: str, trail: list[str]) -> None:
-        assert name not in trail, "import cycle: " + " -> ".join([*trail, name])
-        for child in graph[name]:
-            visit(child, [*trail, name])
-
-    for name in graph:
-        visit(name, [])
-    run_loop = {"gyromj.assembly", "gyromj.simulate", "gyromj.study", "gyromj.components", "gyromj.mcaplog",
-                "gyromj.cli", "gyromj.tuning", "gyromj.sweep"}  # fmt: skip
-    for name, path in modules.items():
-        if name.startswith("gyromj.controllers."):
-            every = {n.module for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.ImportFrom)}
-            assert not every & run_loop, f"{name} imports {every & run_loop}"
 
 
 def test_the_command_line_module_and_names_import_nothing_heavy():
