@@ -205,6 +205,15 @@ class LogOptions:
 class McapLog:
     """A run component that streams the run into an MCAP file (and, with live, to Foxglove).
 
+    Its lifecycle is a context (``with McapLog(scene, options) as log:``): the log is opened as
+    ``FILE.partial`` (claimed, gyromj.outputs.Claim) when it is made; :meth:`finish` in the block closes
+    it with the run's summary and publishes it as FILE (gyromj.outputs.publish: an existing FILE only
+    with force, and only by a complete run). Leaving the block closes whatever ``finish`` did not: a
+    clean exit as complete (without a summary); a PhysicsError as diverged; any other exception, after a
+    simulated step, as failed (with the summary :meth:`ended` was given, if any), before one by removing
+    the file (nothing of the run was written). A log that did not complete replaces no existing FILE: it
+    stays ``FILE.partial``, closed, beside it (:meth:`destination`).
+
     The run loop only copies each control period's raw values (Signals.gather, TransformTree.snapshot);
     a writer process, which owns the file, encodes and writes them in blocks of BLOCK_ROWS samples while
     MuJoCo steps. A process rather than a thread: a writer thread's Python work competes with the
@@ -240,6 +249,7 @@ class McapLog:
         self.count = 0
         self.next_due = 0  # the next period that logs signals or transforms
         self.closed = False
+        self.ended_with: dict[str, Any] | None = None  # the summary a failure after the loop closes with
         setup = {
             "model": scene.model,
             "scenario": scene.scenario,
@@ -264,6 +274,27 @@ class McapLog:
         except BaseException:  # Ctrl-C or a failure while the writer starts: leave no process, no file
             self.abort()
             raise
+
+    def __enter__(self) -> McapLog:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if self.closed:  # finished (or aborted) in the block
+            return False
+        if exc is None:
+            self.close()
+        elif isinstance(exc, PhysicsError):
+            self.close_diverged(exc)
+        elif self.count:
+            self.close(self.ended_with, state="failed")
+        else:
+            self.abort()  # nothing simulated yet: leave no file
+        return False
+
+    def ended(self, summary: RunSummary) -> None:
+        """The run's loop returned ``summary``: a failure after it (gathering companions, saving other
+        outputs) closes the log, as failed, with it."""
+        self.ended_with = summary.to_dict()
 
     def abort(self) -> None:
         """End the writer at once and remove the file it began (nothing of a run was written yet)."""
