@@ -1,8 +1,9 @@
 """The composition root: the one place that turns a scenario into the components of its run.
 
 ``assemble`` decides which components a scenario's run has and in which order (see
-:mod:`gyromj.components` for the protocol); ``run`` builds the scene, assembles and runs it. Adding a
-component touches this module and the component, nothing else.
+:mod:`gyromj.components` for the protocol); ``run`` (``gyromj.run``) runs a scenario without its
+companions, through the one run entry point, :func:`gyromj.study.run_scenario`, which builds the scene,
+assembles and runs it. Adding a component touches this module and the component, nothing else.
 """
 
 from __future__ import annotations
@@ -10,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from gyromj.components import CallableController, CallableObserver, GyroDrift, Peaks, Progress, RoadDriver
-from gyromj.model import Scene, build
+from gyromj.model import Scene
 from gyromj.scenario import Scenario
-from gyromj.simulate import RunResult, loop
+from gyromj.simulate import RunResult
 
 
 def assemble(
@@ -64,13 +65,14 @@ def run(
     duration: float | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> RunResult:
-    """Run a scenario headless (no companions, no log unless an observer writes one) and return its
-    summary and final state. See :func:`assemble` for controller and observers; duration overrides
-    scenario.duration [s]; stop(): polled once per control period, True ends the run early.
-    Raises PhysicsError if the physics diverges."""
-    scene = scene or build(scenario)
-    data = scene.make_data()
-    duration = scenario.duration if duration is None else duration
-    components = assemble(scene, duration=duration, controller=controller, observers=observers)
-    summary = loop(scene, data, components, duration, stop)
-    return RunResult(summary=summary, scene=scene, data=data)
+    """Run a scenario headless, without its companions (no log unless an observer writes one), and
+    return its summary and final state: ``gyromj.study.run_scenario(scenario, companions=False, ...)``,
+    a one-line wrapper of the one run entry point with no lifecycle of its own (this is ``gyromj.run``).
+    See :func:`assemble` for controller and observers; duration: run that long [s] instead of
+    scenario.duration (the scene is the scenario's as given); stop(): polled once per control period,
+    True ends the run early. Raises PhysicsError if the physics diverges, and gyromj.errors.Interrupted
+    if stop() is True before the first step."""
+    from gyromj.study import run_scenario
+
+    options = {"scene": scene, "controller": controller, "observers": observers, "duration": duration, "stop": stop}
+    return run_scenario(scenario, companions=False, **options)

@@ -7,15 +7,21 @@ beside the closed loop's. The companions run in supervised worker processes (gyr
 with this process and stop when it is asked to stop) while the primary run goes on in the calling
 process; each writes its own MCAP log beside the primary's.
 
-:func:`run_study` is what ``gyromj run`` runs, and returns the summary it prints.
+:func:`run_scenario` is the one run entry point: a scenario's run with its companions and its logs,
+each log's lifecycle a context (:class:`gyromj.mcaplog.McapLog`: written as ``FILE.partial``, published
+as FILE only when its run completes). Everything that runs a scenario goes through it: ``gyromj run``
+and :func:`run_study` (the run with its companions), :func:`gyromj.run` (one run, no companions), the
+companions and sweep points in worker processes (:func:`run_logged`), tuning, compare and the accuracy
+study (through :func:`gyromj.run`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,6 +34,8 @@ from gyromj.summary import LogRecord, Part, RunSummary
 
 if TYPE_CHECKING:
     from gyromj.mcaplog import LogOptions
+    from gyromj.model import Scene
+    from gyromj.simulate import RunResult
 
 CONTROL_OFF = "control-off"
 # How long a companion may take to close its log once asked to stop, before it is ended [s].
@@ -82,44 +90,30 @@ def companion_logs(s: Scenario, log: LogOptions | None) -> dict[str, Path]:
     return {label: companion_log_path(Path(log.path), label) for label in companions(s)}
 
 
-def run_logged(raw: dict[str, Any], log_path: str | None, source: str, force: bool) -> RunSummary:
-    """Validate a dumped scenario, run it (logged to log_path when given) and return its summary: the
-    unit of work that companion runs and sweeps send to worker processes. It stops early, its log
-    closed, when the parent asks (gyromj.supervise)."""
-    from gyromj.assembly import run
-    from gyromj.errors import Interrupted, PhysicsError
-    from gyromj.mcaplog import LogOptions, McapLog
-    from gyromj.model import build
+def run_logged(
+    raw: dict[str, Any], log_path: str | None, source: str, force: bool, duration: float | None = None
+) -> RunSummary:
+    """Validate a dumped scenario, run it through :func:`run_scenario` (no companions; logged to log_path
+    when given) and return its summary: the unit of work that companion runs and sweeps send to worker
+    processes. duration: run it that long [s] instead of its own. It stops early, its log closed, when
+    the parent asks (gyromj.supervise)."""
+    from gyromj.errors import Interrupted
+    from gyromj.mcaplog import LogOptions
     from gyromj.supervise import stop_requested
 
-    s = validate(raw)
-    scene = build(s)
-    if stop_requested():
-        raise Interrupted("stopped before its run began: nothing was written")
-    log = McapLog(scene, LogOptions(Path(log_path), source, force=force)) if log_path else None
+    log = LogOptions(Path(log_path), source, force=force) if log_path else None
     try:
-        summary = run(s, scene=scene, observers=[log] if log else [], stop=stop_requested).summary
-    except PhysicsError as exc:
-        if log is not None:
-            log.close_diverged(exc)
-        raise
-    except BaseException:
-        if log is not None:
-            log.close(None, state="failed")
-        raise
-    if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step
-        if log is not None:
-            log.abort()
-        raise Interrupted("stopped before its run began: nothing was written")
-    return log.finish(summary) if log is not None else summary
+        return run_scenario(validate(raw), companions=False, log=log, duration=duration, stop=stop_requested).summary
+    except Interrupted:  # (a worker's own words: its parent says whether the whole run was interrupted)
+        raise Interrupted("stopped before its run began: nothing was written") from None
 
 
-def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bool):
+def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bool, duration: float | None = None):
     """run_logged in a worker, its failure returned rather than raised: (summary, error, log)."""
     from gyromj.errors import Interrupted, PhysicsError
 
     try:
-        summary = run_logged(raw, log_path, source, force)
+        summary = run_logged(raw, log_path, source, force, duration)
         return summary, None, summary.log
     except PhysicsError as exc:
         return None, f"PhysicsError: {exc}", LogRecord(log_path, "diverged") if log_path else None
@@ -130,13 +124,17 @@ def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bo
 
 
 class Companions:
-    """Starts the companion runs on supervised local worker processes and gathers their outcomes."""
+    """Starts the companion runs on supervised local worker processes and gathers their outcomes; as a
+    context, an exception in its block ends them at once (:meth:`cancel`). enabled=False: none at all;
+    duration: run them that long [s] instead of their scenario's duration."""
 
-    def __init__(self, s: Scenario, primary_log: LogOptions | None):
+    def __init__(
+        self, s: Scenario, primary_log: LogOptions | None, *, enabled: bool = True, duration: float | None = None
+    ):
         from gyromj.executor import LocalExecutor
 
-        self.runs = companions(s)
-        logs = companion_logs(s, primary_log)
+        self.runs = companions(s) if enabled else {}
+        logs = companion_logs(s, primary_log) if enabled else {}
         source = primary_log.scenario_source if primary_log else ""
         force = primary_log.force if primary_log else False
         self.paths = {label: logs.get(label) for label in self.runs}
@@ -149,12 +147,23 @@ class Companions:
             path = self.paths[label]
             raw = c.model_copy(update={"sim": c.sim.model_copy(update={"progress": False})}).model_dump(by_alias=True)
             text = source + f"\n# companion run {label}: seed {c.seed}, control.mode {c.control.mode}\n"
-            self.futures[label] = self.executor.submit(_companion, raw, str(path) if path else None, text, force)
+            self.futures[label] = self.executor.submit(
+                _companion, raw, str(path) if path else None, text, force, duration
+            )
+
+    def __enter__(self) -> Companions:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if exc is not None:
+            self.cancel()
+        return False
 
     def cancel(self) -> None:
         """End the companions at once (their logs are left as a crash leaves them)."""
         if self.executor is not None:
             self.executor.close(cancel=True)
+            self.executor = None
 
     def gather(self, stop: Callable[[], bool] | None = None, stopping: bool = False) -> dict[str, tuple]:
         """Each companion's (summary, error, log). stopping, or stop() turning True while they run: ask
@@ -179,6 +188,7 @@ class Companions:
                 error = f"worker failed: {future.exception()}" if future.done() else "ended: it did not stop in time"
                 results[label] = (None, error, failed)
         self.executor.close(cancel=not all(f.done() for f in self.futures.values()))
+        self.executor = None
         return results
 
 
@@ -229,33 +239,48 @@ def _remove_unstarted(paths: list[Path], existing: set[Path], even_with_data: bo
                 candidate.unlink(missing_ok=True)
 
 
-def run_study(
+def run_scenario(
     scenario: Scenario,
     *,
-    duration: float | None = None,
-    log=None,
+    companions: bool = True,
+    log: LogOptions | None = None,
     record_pedestal: Path | None = None,
+    scene: Scene | None = None,
+    controller: object | None = None,
+    observers: Sequence[object] = (),
+    duration: float | None = None,
     stop: Callable[[], bool] | None = None,
     announce: Callable[[str], None] | None = None,
-) -> RunSummary:
-    """Run a scenario with its companion runs and return the summary ``gyromj run`` prints (its
-    ``to_dict()`` is the ``--summary-json`` content).
+) -> RunResult:
+    """Run a scenario with its companions and its logs: the one run entry point (see the module's
+    docstring for who calls it). Returns the RunResult of the primary run (summary, scene, final
+    state); with companions its summary has their figures folded in, the summary ``gyromj run`` prints
+    (its ``to_dict()`` is the ``--summary-json`` content).
 
-    duration: overrides scenario.duration [s] (companions too); log: a gyromj.mcaplog.LogOptions for the
-    primary's log (the companions log beside it if it asks, LogOptions.companions), None: no logs;
-    record_pedestal: also record the pedestal's motion to this .npz file; stop(): polled once per control
-    period, True ends every run early with its log closed; announce(text): told what starts (the command
-    line prints it).
-    Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
+    companions: also run the companions the scenario's ``[study]`` asks for (other seeds, the control-off
+    baseline) in worker processes; log: a gyromj.mcaplog.LogOptions for the primary's log (the
+    companions log beside it if it asks, LogOptions.companions), None: no logs; record_pedestal: also
+    record the pedestal's motion to this .npz file; scene: the scenario's scene, if already built;
+    controller, observers: the primary run's (see gyromj.assembly.assemble); duration: run that long [s]
+    (the companions too) instead of scenario.duration, the scenes being the scenario's as given; stop():
+    polled once per control period, True ends every run early with its log closed; announce(text):
+    told what starts (the command line prints it).
+
+    Every output is checked before any work. Each log is a context (gyromj.mcaplog.McapLog): written as
+    ``FILE.partial`` and published as FILE when its run completes (an existing FILE replaced only with
+    force, and only then); a run that diverges, is interrupted or fails closes its log with what was
+    simulated, and that log does not replace an existing FILE (it stays ``FILE.partial`` beside it).
+    Raises PhysicsError if the primary run diverges (its log closed up to the divergence), and
+    gyromj.errors.Interrupted if stop() turned True before the first step (then nothing is written).
     """
     from gyromj.assembly import assemble
     from gyromj.errors import Interrupted, PhysicsError
     from gyromj.mcaplog import McapLog
     from gyromj.model import build
-    from gyromj.simulate import loop
+    from gyromj.simulate import RunResult, loop
 
-    s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
-    companion_paths_by_label = companion_logs(s, log)
+    s = scenario
+    companion_paths_by_label = companion_logs(s, log) if companions else {}
     companion_paths = list(companion_paths_by_label.values())
     if log is not None:  # every output checked before any work
         check_output_path(Path(log.path), log.force)
@@ -267,60 +292,69 @@ def run_study(
         if stop is not None and stop():
             raise Interrupted("interrupted during start-up, before the run began: nothing was written")
 
-    primary_log = None
-    extra = None
-    recorder = None
     try:
-        scene = build(s)
-        starting()
-        if log is not None:
-            primary_log = McapLog(scene, log)
-            if announce and log.live:
-                announce(f"serving live to Foxglove on ws://127.0.0.1:{log.live_port}")
+        # The contexts close in reverse: the companions are ended first, then the primary's log closed
+        with contextlib.ExitStack() as contexts:
+            scene = scene or build(s)
             starting()
-        extra = Companions(s, log)
-        if announce and extra.runs:
-            announce(f"companion runs in parallel: {', '.join(extra.runs)}")
-        starting()
-        observers: list[object] = [primary_log] if primary_log else []
-        if record_pedestal is not None:
-            from gyromj.excitation import PedestalRecorder
+            primary_log = None
+            if log is not None:
+                primary_log = contexts.enter_context(McapLog(scene, log))
+                if announce and log.live:
+                    announce(f"serving live to Foxglove on ws://127.0.0.1:{log.live_port}")
+                starting()
+            extra = contexts.enter_context(Companions(s, log, enabled=companions, duration=duration))
+            if announce and extra.runs:
+                announce(f"companion runs in parallel: {', '.join(extra.runs)}")
+            starting()
+            parts: list[object] = [primary_log] if primary_log else []
+            recorder = None
+            if record_pedestal is not None:
+                from gyromj.excitation import PedestalRecorder
 
-            recorder = PedestalRecorder(scene, Path(record_pedestal))
-            observers.append(recorder)
-        data = scene.make_data()
-        summary = loop(scene, data, assemble(scene, observers=observers), s.duration, stop)
-    except PhysicsError as exc:
-        if extra is not None:
-            extra.cancel()
-        if primary_log is not None:
-            primary_log.close_diverged(exc)
+                recorder = PedestalRecorder(scene, Path(record_pedestal))
+                parts.append(recorder)
+            parts += observers
+            data = scene.make_data()
+            length = s.duration if duration is None else duration
+            components = assemble(scene, duration=length, controller=controller, observers=parts)
+            summary = loop(scene, data, components, length, stop)
+            if primary_log is not None:
+                primary_log.ended(summary)
+            results = extra.gather(stop, stopping=summary.interrupted)
+            if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step: no files
+                raise Interrupted("interrupted during start-up, before the run began: nothing was written")
+            if companions:
+                summary = merge(s, summary, results)
+            if recorder is not None:
+                recorder.save()
+            if primary_log is not None:
+                summary = primary_log.finish(summary)
+    except PhysicsError:
         raise
     except BaseException as exc:
-        if extra is not None:
-            extra.cancel()
-        if primary_log is not None:
-            if primary_log.count:
-                primary_log.close(None, state="failed")
-            else:
-                primary_log.abort()  # nothing simulated yet: leave no file
         # a stop during start-up writes nothing, not even what a companion began before it was ended
         _remove_unstarted(companion_paths, existing, even_with_data=isinstance(exc, Interrupted))
         raise
-    try:
-        results = extra.gather(stop, stopping=summary.interrupted)
-    except BaseException:
-        extra.cancel()
-        if primary_log is not None:
-            primary_log.close(summary.to_dict(), state="failed")
-        raise
-    if summary.interrupted and summary.physics_steps == 0:  # stopped before the first step: no files
-        if primary_log is not None:
-            primary_log.abort()
-        # a companion may have begun a few steps before it saw the stop: its fresh log goes too
-        _remove_unstarted(companion_paths, existing, even_with_data=True)
-        raise Interrupted("interrupted during start-up, before the run began: nothing was written")
-    summary = merge(s, summary, results)
-    if recorder is not None:
-        recorder.save()
-    return primary_log.finish(summary) if primary_log is not None else summary
+    return RunResult(summary=summary, scene=scene, data=data)
+
+
+def run_study(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    log: LogOptions | None = None,
+    record_pedestal: Path | None = None,
+    stop: Callable[[], bool] | None = None,
+    announce: Callable[[str], None] | None = None,
+) -> RunSummary:
+    """Run a scenario with its companion runs and return the summary ``gyromj run`` prints (its
+    ``to_dict()`` is the ``--summary-json`` content): ``run_scenario(...).summary``, a wrapper with no
+    lifecycle of its own (see :func:`run_scenario` for log, record_pedestal, stop and announce).
+
+    duration: overrides scenario.duration [s] (companions too: the scenario's duration itself, which
+    the prescribed excitation is scaled over).
+    Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
+    """
+    s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
+    return run_scenario(s, log=log, record_pedestal=record_pedestal, stop=stop, announce=announce).summary
