@@ -26,6 +26,7 @@ The logged case reports its log's size per simulated second.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import resource
 import subprocess
@@ -60,9 +61,8 @@ def loop(s: Scenario, log_path: Path | None, log_class=None) -> tuple[float, obj
     scene = build(s)
     log = (log_class or McapLog)(scene, LogOptions(log_path, force=True)) if log_path else None
     start = time.perf_counter()
-    run(s, scene=scene, observers=[log] if log else [])
-    if log:
-        log.close()
+    with log or contextlib.nullcontext():  # the log's lifecycle: closed and published as the run ends
+        run(s, scene=scene, observers=[log] if log else [])
     return time.perf_counter() - start, log
 
 
@@ -117,17 +117,17 @@ def breakdown(s: Scenario, log_path: Path | None) -> dict[str, float]:
     log = McapLog(scene, LogOptions(log_path, force=True)) if log_path else None
     components = [_Timed(c) for c in assemble(scene, observers=[log] if log else [])]
     forward, step, check = _Clock(), _Clock(), _Clock()
-    summary = run_loop(
-        scene,
-        scene.make_data(),
-        components,
-        s.duration,
-        forward=_timed(mujoco.mj_forward, forward),
-        step=_timed(mujoco.mj_step, step),
-        check=_timed(new_fatal_warning, check),
-    )
-    if log is not None:
-        log.close()
+    # (the loop itself, not gyromj.study.run_scenario: each component and engine call is timed here)
+    with log or contextlib.nullcontext():
+        summary = run_loop(
+            scene,
+            scene.make_data(),
+            components,
+            s.duration,
+            forward=_timed(mujoco.mj_forward, forward),
+            step=_timed(mujoco.mj_step, step),
+            check=_timed(new_fatal_warning, check),
+        )
     us = 1e6 / forward.calls  # one forward pass a control period
     out: dict[str, float] = {}
     for c in components:
