@@ -12,6 +12,9 @@ The notebook API::
     sys = gyromj.linearize(scene)             # control.StateSpace of the engine's linearisation
     plant = gyromj.linearize_platform(scene)  # the gyro platform on a prescribed base (the LQR's model)
 
+``run`` and ``run_study`` are thin wrappers (no lifecycle of their own) of the one run entry point,
+``gyromj.study.run_scenario``: a scenario's run with its companions and its logs.
+
 Names are imported on first use, so that ``import gyromj`` (and ``gyromj --help``) stays quick.
 """
 
