@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gyromj.outputs import check_output_path, companion_log_path
+from gyromj.outputs import check_output_path, companion_log_path, partial_path
 from gyromj.scenario import Scenario, validate
 from gyromj.summary import LogRecord, Part, RunSummary
 
@@ -120,7 +120,9 @@ def _companion(raw: dict[str, Any], log_path: str | None, source: str, force: bo
     except Interrupted as exc:
         return None, str(exc), None
     except Exception as exc:  # one failed companion does not lose the others
-        return None, f"{type(exc).__name__}: {exc}", LogRecord(log_path, "failed") if log_path else None
+        # (one that failed before its first step wrote no log: McapLog's context removed it)
+        written = log_path and (Path(log_path).exists() or partial_path(Path(log_path)).exists())
+        return None, f"{type(exc).__name__}: {exc}", LogRecord(log_path, "failed") if written else None
 
 
 class Companions:

@@ -177,3 +177,13 @@ def test_only_the_entry_point_runs_the_loop_and_opens_logs():
     for path in sorted((REPO / "gyromj").rglob("*.py")):
         name = str(path.relative_to(REPO))
         assert _calls_and_constructions(path) <= allowed.get(name, set()), name
+
+
+def test_a_companion_that_failed_before_writing_names_no_log(tmp_path, monkeypatch):
+    def fails(s, **options):
+        raise RuntimeError("failed before the first step")
+
+    monkeypatch.setattr(gyromj.study, "run_scenario", fails)
+    raw = short().model_dump(by_alias=True)
+    summary, error, log = gyromj.study._companion(raw, str(tmp_path / "c.mcap"), "", False)
+    assert summary is None and error == "RuntimeError: failed before the first step" and log is None
