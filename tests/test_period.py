@@ -324,3 +324,15 @@ def test_the_raw_readings_state_is_the_pickoffs_their_difference_and_the_platfor
     for k in range(3):
         axis = layout.platform_axis[k]
         assert x[layout.platform_x[k]] == attitude[axis] and x[7 + layout.platform_x[k]] == rates[axis]
+
+
+def test_the_ideal_sensors_estimation_error_is_what_their_bias_and_noise_added():
+    # the figure estimation_rms_error_rad of the ideal loop: per axis, the sum of (bias + noise)^2 over the
+    # periods, whatever the attitude (a platform at 0.1-0.3 rad; x + b - x is b to the rounding of x + b)
+    layout, design, work, _, sd = period.example()
+    design = design._replace(angle_bias=1e-3, angle_noise=True)
+    sd[layout.platform_quat : layout.platform_quat + 4] = _quat_zyx(0.1, -0.2, 0.3)
+    noise = np.full(14, 2e-4)
+    for _ in range(3):
+        period.ideal_state(sd, noise, layout, design, work)
+    assert work.estimation_sq == pytest.approx([3 * 1.2e-3**2] * 3, rel=1e-9)
