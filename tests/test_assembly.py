@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import json
+import math
 import os
 import re
 import signal
@@ -99,7 +100,7 @@ TOLERANCES: dict[str, Tol] = {
     **{f"peak_angle_rad.{gyro}_{frame}": Tol(rel=3e-5) for gyro in ("gyro1", "gyro2") for frame in ("inner", "outer")},
     # The pedestal's motion on its mounts: the road drives it and the platform's motion hardly loads it
     # [5.3e-13; 0 where the base is still].
-    "pedestal_rms_angle_rad": Tol(rel=1e-9),
+    "pedestal_rms_angle_rad": Tol(rel=1e-11),
     # The companion run with control off: the free platform sticks and slips in its bearings' Coulomb
     # friction, and where it sticks or slips turns round-off into 1e-4 of its figures [1.6e-4 relative;
     # 6.0e-4 dB on the curve, 1.6e-4 dB at the named frequencies].
@@ -236,7 +237,35 @@ def test_summaries_equal_those_before_the_redesign(command_line_summaries, name)
         assert [launch["state"] for launch in after["launches"]] == ["latched"] * 4  # not fired
     before = json.loads((BEFORE / f"{name}.json").read_text())
     assert expected["platform_rms_error_rad"] != before["platform_rms_error_rad"]  # the fixes did move it
-    assert beyond_tolerance(expected, after, changed) == []
+    problems = beyond_tolerance(expected, after, changed)
+    assert not problems, "\n".join(problems)
+
+
+def test_the_golden_comparison_fails_beyond_a_tolerance_and_on_any_other_change():
+    # the comparison itself, on the release's golden as its own run (no simulation)
+    expected, changed = golden("release")
+
+    def run(**edits) -> dict:
+        return {**expected, "settling_time_s": None, **edits}  # the key that became null
+
+    assert beyond_tolerance(expected, run(), changed) == []
+    rms, tol = expected["platform_rms_error_rad"], TOLERANCES["platform_rms_error_rad"]
+    assert beyond_tolerance(expected, run(platform_rms_error_rad=rms * (1 + tol.rel / 2)), changed) == []
+    [problem] = beyond_tolerance(expected, run(platform_rms_error_rad=rms * (1 + 2 * tol.rel)), changed)
+    assert problem.startswith("platform_rms_error_rad: ") and "beyond platform_rms_error_rad's" in problem
+    torques = {**expected["peak_torque_nm"], "gyro1_spin": expected["peak_torque_nm"]["gyro1_spin"] * 1.01}
+    [problem] = beyond_tolerance(expected, run(peak_torque_nm=torques), changed)
+    assert problem.startswith("peak_torque_nm.gyro1_spin: ")
+    # exactly: a string, a count, a float of the same arithmetic everywhere, a key that became null
+    nudged = math.nextafter(expected["sim_time_s"], math.inf)
+    for key, value in (("lqr_design", "continuous"), ("physics_steps", 50001), ("sim_time_s", nudged)):
+        [problem] = beyond_tolerance(expected, run(**{key: value}), changed)
+        assert problem.startswith(f"{key}: "), problem
+    [problem] = beyond_tolerance(expected, run(settling_time_s=5.0), changed)
+    assert problem.startswith("settling_time_s: ")
+    # a float the table does not name fails until it is given a tolerance (or shown exact)
+    [problem] = beyond_tolerance({**expected, "new_figure": 1.0}, run(new_figure=1.0), changed)
+    assert "new_figure: a float with no tolerance" in problem
 
 
 def test_run_study_returns_what_the_command_line_prints(command_line_summaries):
