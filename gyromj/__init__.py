@@ -36,17 +36,16 @@ _LAZY = {
     "load_scenario": ("gyromj.scenario", "load"),
     "RunResult": ("gyromj.simulate", "RunResult"),
     "RunSummary": ("gyromj.summary", "RunSummary"),
-    "run": ("gyromj.assembly", "run"),
+    "run": ("gyromj.study", "run"),
     "run_study": ("gyromj.study", "run_study"),
 }
 
 if TYPE_CHECKING:
-    from gyromj.assembly import run
     from gyromj.model import Scene, build
     from gyromj.scenario import Scenario, bundled_scenarios
     from gyromj.scenario import load as load_scenario
     from gyromj.simulate import RunResult
-    from gyromj.study import run_study
+    from gyromj.study import run, run_study
     from gyromj.summary import RunSummary
 
 

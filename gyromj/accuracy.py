@@ -244,7 +244,7 @@ def energy_drift(h: float) -> float:
 
 def headline(h: float, key: str) -> tuple[dict[str, float], float]:
     """The headline figures of one study run at timestep h, and its wall time per simulated second."""
-    from gyromj.assembly import run
+    from gyromj.study import run
 
     scenario, duration, keys = HEADLINE_RUNS[key]
     s = _scenario(h, name=scenario)

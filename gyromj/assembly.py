@@ -1,19 +1,25 @@
 """The composition root: the one place that turns a scenario into the components of its run.
 
 ``assemble`` decides which components a scenario's run has and in which order (see
-:mod:`gyromj.components` for the protocol); ``run`` (``gyromj.run``) runs a scenario without its
-companions, through the one run entry point, :func:`gyromj.study.run_scenario`, which builds the scene,
-assembles and runs it. Adding a component touches this module and the component, nothing else.
+:mod:`gyromj.components` for the protocol); the one run entry point, :func:`gyromj.study.run_scenario`,
+builds the scene, assembles it here and runs it. Adding a component touches this module and the
+component, nothing else.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
-from gyromj.components import CallableController, CallableObserver, GyroDrift, Peaks, Progress, RoadDriver
+from gyromj.components import (
+    CallableController,
+    CallableObserver,
+    GyroDrift,
+    Peaks,
+    Progress,
+    RoadDriver,
+)
+from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene
-from gyromj.scenario import Scenario
-from gyromj.simulate import RunResult
 
 
 def assemble(
@@ -28,7 +34,8 @@ def assemble(
 
     controller: a component, or a function controller(m, d) setting d.ctrl; None: the scenario's
     platform controller when control.mode is not none. observers: components, or functions
-    observe(scene, d) called once per control period before the step."""
+    observe(scene, d) called once per control period before the step. Every part that reads the
+    controller's decisions (``read_control``) is given the controller's record (zeros without one)."""
     from gyromj.salvo import Salvo
     from gyromj.statistics import LauncherVibration, Stabilisation
 
@@ -53,26 +60,10 @@ def assemble(
     parts += [Peaks(scene), GyroDrift(scene)]
     if s.sim.progress:
         parts.append(Progress(s.duration if duration is None else duration))
+    # What the controller decides each period is its record, read by the loggers and the statistics.
+    record = getattr(controller, "record", None)
+    record = record if isinstance(record, ControlRecord) else ControlRecord()
+    for part in parts:
+        if callable(getattr(part, "read_control", None)):
+            part.read_control(record)
     return parts
-
-
-def run(
-    scenario: Scenario,
-    *,
-    scene: Scene | None = None,
-    controller: object | None = None,
-    observers: Sequence[object] = (),
-    duration: float | None = None,
-    stop: Callable[[], bool] | None = None,
-) -> RunResult:
-    """Run a scenario headless, without its companions (no log unless an observer writes one), and
-    return its summary and final state: ``gyromj.study.run_scenario(scenario, companions=False, ...)``,
-    a one-line wrapper of the one run entry point with no lifecycle of its own (this is ``gyromj.run``).
-    See :func:`assemble` for controller and observers; duration: run that long [s] instead of
-    scenario.duration (the scene is the scenario's as given); stop(): polled once per control period,
-    True ends the run early. Raises PhysicsError if the physics diverges, and gyromj.errors.Interrupted
-    if stop() is True before the first step."""
-    from gyromj.study import run_scenario
-
-    options = {"scene": scene, "controller": controller, "observers": observers, "duration": duration, "stop": stop}
-    return run_scenario(scenario, companions=False, **options)

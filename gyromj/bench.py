@@ -54,9 +54,9 @@ def bare(s: Scenario) -> float:
 
 def loop(s: Scenario, log_path: Path | None, log_class=None) -> tuple[float, object]:
     """Wall time of one closed-loop run (logged to log_path when given) and its log."""
-    from gyromj.assembly import run
     from gyromj.mcaplog import LogOptions, McapLog
     from gyromj.model import build
+    from gyromj.study import run
 
     scene = build(s)
     log = (log_class or McapLog)(scene, LogOptions(log_path, force=True)) if log_path else None

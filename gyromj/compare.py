@@ -72,9 +72,10 @@ def comparison_scenario(s: Scenario, amplitude: float, closed: bool) -> Scenario
 def nonlinear_run(s: Scenario, base: list[str]) -> dict[str, np.ndarray]:
     """Once per control period: time, the subsystem's state (angles of SUBSYSTEM_JOINTS, then rates), the
     base joints' angles, rates and accelerations, and the programmed control the controller applied."""
-    from gyromj.assembly import run
     from gyromj.controllers.linearize import SUBSYSTEM_JOINTS
+    from gyromj.controllers.record import ControlRecord
     from gyromj.model import build
+    from gyromj.study import run
 
     scene = build(s)
     m = scene.model
@@ -84,11 +85,17 @@ def nonlinear_run(s: Scenario, base: list[str]) -> dict[str, np.ndarray]:
     bv = np.array([m.joint(j).dofadr[0] for j in base], dtype=int)
     rows: list[np.ndarray] = []
 
-    def observe(sc, d) -> None:
-        w = np.concatenate([d.qpos[bq], d.qvel[bv], d.qacc[bv]])
-        rows.append(np.concatenate([[d.time], d.qpos[qadr], d.qvel[dofs], w, sc.control.feedforward]))
+    class Observer:  # a run component: each period's state and the feedforward the controller emitted
+        control = ControlRecord()
 
-    run(s, scene=scene, observers=[observe])
+        def read_control(self, record: ControlRecord) -> None:
+            self.control = record
+
+        def before_step(self, d) -> None:
+            w = np.concatenate([d.qpos[bq], d.qvel[bv], d.qacc[bv]])
+            rows.append(np.concatenate([[d.time], d.qpos[qadr], d.qvel[dofs], w, self.control.feedforward]))
+
+    run(s, scene=scene, observers=[Observer()])
     block = np.array(rows)
     n, nb = 2 * len(SUBSYSTEM_JOINTS), len(base)
     return {

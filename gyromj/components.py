@@ -11,6 +11,12 @@ A run is a list of components (put together by :func:`gyromj.assembly.assemble`)
 * ``summary() -> Part | None``: its figures, once the run has ended;
 * ``end()``: always, also when the run fails: give back what it borrowed (the salvo restores the
   model's masses). Files are closed by whoever opened them, once the whole summary is known.
+
+What the controller decided in a period is data it emits, its ``record`` (a
+:class:`gyromj.controllers.record.ControlRecord`,
+which it rewrites every period); a component that logs or judges it defines ``read_control(record)``,
+and :func:`gyromj.assembly.assemble` hands it the run's controller's record (zeros without one) once
+the run's components are known.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import mujoco
 import numpy as np
 
 from gyromj.compiled import bind, njit, warm_up_with
+from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import Followers, RoadProfile, road_followers
@@ -43,6 +50,8 @@ class Component(Protocol):
     def summary(self) -> Part | None: ...
 
     def end(self) -> None: ...
+
+    def read_control(self, record: ControlRecord) -> None: ...
 
 
 class RoadDriver:

@@ -28,6 +28,7 @@ import numpy as np
 
 from foxglove import messages as fm
 from gyromj.compiled import njit, warm_up_with
+from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene, sensor_slice
 from gyromj.names import GYRO_GIMBALS, OPERATING_POINT
 from gyromj.road import RoadProfile
@@ -104,6 +105,7 @@ class TransformTree:
     def __init__(self, scene: Scene, magnification: float = DEFAULT_MAGNIFICATION):
         m = scene.model
         self.scene = scene
+        self.control = ControlRecord()  # the controller's record, once the run hands it (read_control)
         self.magnification = magnification
         self.children = np.arange(1, m.nbody)
         self.parents = m.body_parentid[1:].copy()
@@ -164,10 +166,13 @@ class TransformTree:
         }
         self.layout, self.width = row_layout(sizes)
 
+    def read_control(self, record: ControlRecord) -> None:
+        self.control = record
+
     def record(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         """A snapshot's raw values into rows[i] (one compiled copy; the poses are computed later)."""
         poses = Poses(d.xpos, d.xquat, d.xmat, d.qpos, d.sensordata, d.site_xpos)
-        transform_row(d.time, poses, self.picked, self.scene.control.reference, rows, i)
+        transform_row(d.time, poses, self.picked, self.control.reference, rows, i)
 
     def unpack(self, row: np.ndarray) -> Snapshot:
         """The snapshot a recorded row holds."""

@@ -40,6 +40,7 @@ from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
+from gyromj.controllers.record import ControlRecord
 from gyromj.errors import PhysicsError
 from gyromj.foxscene import DEFAULT_MAGNIFICATION, TransformTree, magnified_scene_update, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
@@ -290,6 +291,11 @@ class McapLog:
         else:
             self.abort()  # nothing simulated yet: leave no file
         return False
+
+    def read_control(self, record: ControlRecord) -> None:
+        """The controller's record, logged each sampled period (signals and the reference's frame)."""
+        self.signals.read_control(record)
+        self.tree.read_control(record)
 
     def ended(self, summary: RunSummary) -> None:
         """The run's loop returned ``summary``: a failure after it (gathering companions, saving other

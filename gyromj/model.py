@@ -10,7 +10,7 @@ import re
 import warnings
 from collections.abc import Iterable
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -420,27 +420,12 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
 
 
 @dataclass
-class ControlRecord:
-    """What the controller decided in the current control period, for the logs (zeros without one).
-
-    reference: desired inertial platform [roll, pitch, yaw] [rad] and their rates [rad/s], (6,);
-    feedforward, correction: the programmed and corrective torques of the seven correction motors
-    (platform yaw, pitch, roll, then gyro1 outer, inner, gyro2 outer, inner) [N m], (7,).
-    """
-
-    reference: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    feedforward: np.ndarray = field(default_factory=lambda: np.zeros(7))
-    correction: np.ndarray = field(default_factory=lambda: np.zeros(7))
-
-
-@dataclass
 class Scene:
     """A compiled scene and its operating point."""
 
     scenario: Scenario
     spec: mujoco.MjSpec
     model: mujoco.MjModel
-    control: ControlRecord = field(default_factory=ControlRecord)
 
     def has_joint(self, name: str) -> bool:
         return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0

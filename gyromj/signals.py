@@ -16,6 +16,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene, sensor_slice
 from gyromj.names import (
     CORNERS,
@@ -81,6 +82,7 @@ class Signals:
     def __init__(self, scene: Scene):
         m = scene.model
         self.scene = scene
+        self.control = ControlRecord()  # the controller's record, once the run hands it (read_control)
 
         def sensor(name: str) -> list[int]:
             where = sensor_slice(m, name)
@@ -121,10 +123,13 @@ class Signals:
         }
         self.slices, self.width = row_layout(sizes, start=1)
 
+    def read_control(self, record: ControlRecord) -> None:
+        self.control = record
+
     def gather(self, d: mujoco.MjData, row: np.ndarray) -> None:
-        """Copy the raw arrays of the current state into row, (width,)."""
+        """Copy the raw arrays of the current state and the controller's record into row, (width,)."""
         sl = self.slices
-        control = self.scene.control
+        control = self.control
         row[0] = d.time
         row[sl["qpos"]] = d.qpos
         row[sl["qvel"]] = d.qvel

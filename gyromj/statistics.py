@@ -24,6 +24,7 @@ import numpy as np
 from scipy import signal
 
 from gyromj.compiled import njit, warm_up_with
+from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene, sensor_slice
 from gyromj.rotations import quat_to_euler
 from gyromj.summary import Part
@@ -230,6 +231,7 @@ class Stabilisation(Blocked):
         s = scene.scenario
         m = scene.model
         self.scene = scene
+        self.control = ControlRecord()  # the controller's record, once the run hands it (read_control)
         sensors = [sensor_slice(m, n) for n in ("platform_attitude", "pedestal_attitude")]
         gyros = [sensor_slice(m, n) for n in ("platform_imu_gyro", "pedestal_imu_gyro")]
         self.sensor_index = np.concatenate([np.arange(x.start, x.stop) for x in sensors])
@@ -249,11 +251,14 @@ class Stabilisation(Blocked):
         """The pedestal's attitude at the operating point: its angles are reported from it."""
         self.pedestal_start = quat_to_euler(data.sensordata[self.pedestal_quat][None, :])[0, :2]
 
+    def read_control(self, record: ControlRecord) -> None:
+        self.control = record
+
     def gather(self, d: mujoco.MjData, rows: np.ndarray, i: int) -> None:
         stabilisation_row(
             d.sensordata,
             self.sensor_index,
-            self.scene.control.reference,
+            self.control.reference,
             self.gyro_index,
             d.site_xmat,
             self.sites,

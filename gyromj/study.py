@@ -341,6 +341,26 @@ def run_scenario(
     return RunResult(summary=summary, scene=scene, data=data)
 
 
+def run(
+    scenario: Scenario,
+    *,
+    scene: Scene | None = None,
+    controller: object | None = None,
+    observers: Sequence[object] = (),
+    duration: float | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> RunResult:
+    """Run a scenario headless, without its companions (no log unless an observer writes one), and
+    return its summary and final state: ``run_scenario(scenario, companions=False, ...)``,
+    a one-line wrapper of the one run entry point with no lifecycle of its own (this is ``gyromj.run``).
+    See :func:`gyromj.assembly.assemble` for controller and observers; duration: run that long [s] instead of
+    scenario.duration (the scene is the scenario's as given); stop(): polled once per control period,
+    True ends the run early. Raises PhysicsError if the physics diverges, and gyromj.errors.Interrupted
+    if stop() is True before the first step."""
+    options = {"scene": scene, "controller": controller, "observers": observers, "duration": duration, "stop": stop}
+    return run_scenario(scenario, companions=False, **options)
+
+
 def run_study(
     scenario: Scenario,
     *,

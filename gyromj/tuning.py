@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from gyromj.assembly import run
 from gyromj.controllers.feedback import PlatformController, state_limits
 from gyromj.controllers.lqr import DesignError, initial_weights
 from gyromj.model import build
 from gyromj.scenario import Scenario
+from gyromj.study import run
 
 GROUPS = ("gyro_angle", "gyro_rate", "platform_angle", "platform_rate", "platform_motor", "gyro_torquer")
 PENALTY = 100.0

@@ -62,8 +62,8 @@ def test_modes_switch_the_two_terms():
             continue
         controller = PlatformController(scene)
         controller(scene.model, d)
-        assert np.all(scene.control.feedforward == 0) == ff_zero
-        assert np.all(scene.control.correction == 0) == corr_zero
+        assert np.all(controller.record.feedforward == 0) == ff_zero
+        assert np.all(controller.record.correction == 0) == corr_zero
 
 
 def test_the_controller_reads_sensors_with_their_noise_and_bias():
@@ -211,7 +211,7 @@ def test_feedforward_torques_match_the_closed_forms_at_the_start_of_a_cone():
     scene = build(s)
     controller = PlatformController(scene)
     controller.before_step(scene.make_data())
-    u = dict(zip(CORRECTION_MOTORS, scene.control.feedforward))
+    u = dict(zip(CORRECTION_MOTORS, controller.record.feedforward))
     a, w = s.control.cone_half_angle, 2 * np.pi * s.control.cone_frequency
     h = s.gyro1.rotor_polar_inertia * s.gyro1.spin_rate
     m = controller.ff_model
@@ -244,7 +244,35 @@ def test_the_free_base_feedforward_carries_the_rotors_momentum():
     scene = build(s)
     controller = PlatformController(scene)
     controller.before_step(scene.make_data())
-    u = dict(zip(CORRECTION_MOTORS, scene.control.feedforward))
+    u = dict(zip(CORRECTION_MOTORS, controller.record.feedforward))
     a, w = s.control.cone_half_angle, 2 * np.pi * s.control.cone_frequency
     h = s.gyro1.rotor_polar_inertia * s.gyro1.spin_rate
     assert u["gyro1_outer"] == pytest.approx(-h * a * w, rel=1e-2)
+
+
+def test_what_the_controller_decides_is_its_record_read_by_the_logs_and_the_statistics(tmp_path):
+    # The controller emits its period's decisions as its own record (no mailbox on the scene); the run's
+    # composition hands that record to every part that reads it, and a run without a controller gives
+    # them zeros. A period of the conical scan writes a nonzero reference and feedforward into it.
+    from gyromj.assembly import assemble
+    from gyromj.mcaplog import LogOptions, McapLog
+
+    scene = build(scenario("control.mode='feedforward'", name="conical-scan"))
+    assert not hasattr(scene, "control")
+    with McapLog(scene, LogOptions(tmp_path / "a.mcap", "")) as log:
+        parts = assemble(scene, observers=[log])
+        (controller,) = [p for p in parts if isinstance(p, PlatformController)]
+        readers = [p for p in parts if callable(getattr(p, "read_control", None))]
+        assert {type(p).__name__ for p in readers} >= {"Stabilisation", "McapLog"}
+        for p in readers:
+            controls = [log.signals.control, log.tree.control] if p is log else [p.control]
+            assert all(c is controller.record for c in controls), type(p).__name__
+        d = scene.make_data()
+        mujoco.mj_forward(scene.model, d)
+        d.time = 0.01
+        controller.before_step(d)
+        assert np.any(controller.record.reference[:3] != 0) and np.any(controller.record.feedforward != 0)
+        log.abort()
+    quiet = build(scenario(name="bump"))
+    (stabilisation,) = [p for p in assemble(quiet) if type(p).__name__ == "Stabilisation"]
+    assert not np.any(stabilisation.control.reference) and not np.any(stabilisation.control.feedforward)

@@ -189,7 +189,7 @@ def test_gyro_drift_is_the_precession_of_a_steady_torque(tmp_path):
     # M / H x 60 rad/min. The figure comes from the rotors' axes in space at the run's start and end.
     torque = 0.005  # N m
     s = scenario("duration=1.0", "platform.bearing_friction=0", "gyro1.gimbal_friction=0", "gyro1.gimbal_damping=0")
-    from gyromj.assembly import run
+    from gyromj.study import run
 
     def hold(model, data):
         data.actuator("gyro1_inner").ctrl = torque

@@ -16,6 +16,7 @@ import numpy as np
 from gyromj import compiled
 from gyromj.controllers import period
 from gyromj.controllers.feedback import NOISE_BLOCK, PlatformController
+from gyromj.controllers.record import ControlRecord
 from gyromj.foxscene import TransformTree
 from gyromj.model import build
 from gyromj.rotations import euler
@@ -75,8 +76,8 @@ def test_a_transform_snapshot_holds_the_datas_own_values():
     d = scene.make_data()
     mujoco.mj_step(scene.model, d, nstep=30)
     mujoco.mj_forward(scene.model, d)
-    scene.control.reference[:] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
     tree = TransformTree(scene)
+    tree.read_control(ControlRecord(reference=np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])))
     snap = tree.snapshot(d)
     assert snap.time == d.time
     for got, expected in ((snap.xpos, d.xpos), (snap.xquat, d.xquat), (snap.xmat, d.xmat)):

@@ -39,7 +39,14 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
     m = scene.model
     states = []
 
-    def record(sc, d):
+    class Record:  # each period's raw state, and the controller's record the log should hold
+        def read_control(self, control):
+            self.control = control
+
+        def before_step(self, d):
+            record(self.control, d)
+
+    def record(control, d):
         states.append(
             {
                 "time": d.time,
@@ -49,12 +56,12 @@ def logged_run(path: Path, *overrides: str, name: str = "bump"):
                 "pedestal_angacc": d.sensor("pedestal_angacc").data.copy(),
                 "force": d.actuator_force.copy(),
                 "road": d.mocap_pos[:, 2].copy(),
-                "feedforward": sc.control.feedforward.copy(),
-                "correction": sc.control.correction.copy(),
+                "feedforward": control.feedforward.copy(),
+                "correction": control.correction.copy(),
             }
         )
 
-    result = gyromj.run(s, scene=scene, observers=[log, record])
+    result = gyromj.run(s, scene=scene, observers=[log, Record()])
     log.close(result.summary.to_dict())
     return scene, m, states
 
@@ -401,6 +408,7 @@ def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
     # The twin's platform turns by MAGNIFICATION x the platform's inertial deviation from its reference
     # (a rotation angle), and each twin gyro gimbal by MAGNIFICATION x its joint angle, about the same
     # axes; the root holds the reference attitude at the platform's position.
+    from gyromj.controllers.record import ControlRecord
     from gyromj.foxscene import TransformTree
 
     MAGNIFICATION = 30.0  # not the default, which must not be hard-wired
@@ -410,11 +418,11 @@ def test_the_magnified_twin_shows_each_deviation_times_the_magnification():
     d = scene.make_data()
     yaw, pitch, roll = 1e-3, -2e-3, 0.5e-3
     set_platform_attitude(scene.model, d, (yaw, pitch, roll))
-    scene.control.reference[:3] = [roll, pitch, 0.0]  # the reference differs in yaw only
     d.qpos[scene.model.joint("gyro1_outer").qposadr[0]] = 2e-3
     mujoco.mj_kinematics(scene.model, d)
     mujoco.mj_sensorPos(scene.model, d)
     tree = TransformTree(scene, MAGNIFICATION)
+    tree.read_control(ControlRecord(reference=np.array([roll, pitch, 0.0, 0, 0, 0])))  # differs in yaw only
     frames = {child: (parent, p, q) for parent, child, p, q in tree.frames(tree.snapshot(d))}
     parent, position, reference = frames["magnified"]
     assert parent == "world"

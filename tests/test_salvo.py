@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import gyromj
-from gyromj.assembly import run
 from gyromj.model import build
 from gyromj.names import MISSILES, VEHICLE_JOINTS
+from gyromj.study import run
 
 from helpers import scenario
 

@@ -37,8 +37,8 @@ def test_launcher_figures_are_the_filtered_differenced_gyro_over_the_window():
         "missiles.launch_interval=0.3", "duration=3.5", "sim.integrator='implicit'", "sim.timestep=0.001",
         "sim.progress=false", name="rest",
     )  # fmt: skip
-    from gyromj.assembly import run
     from gyromj.model import build
+    from gyromj.study import run
 
     scene = build(s)
     rows = []

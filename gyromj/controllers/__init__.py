@@ -1,5 +1,3 @@
-"""What decides the motor torques: linearisation, LQR correction, inverse-dynamics feedforward.
-
-Shipped as ``gyromj.controllers``. The control issue fills it; until then runs apply no motor torque
-beyond the rotors' spin-speed servos.
-"""
+"""What decides the motor torques: the control period (period), the LQR design (lqr), the engine's
+linearisation (linearize), the Kalman filter of the realisable sensors (estimator), the platform
+controller that runs them (feedback), and what it emits each period (record)."""

@@ -42,6 +42,7 @@ from gyromj.controllers import period
 from gyromj.controllers.estimator import ROWS, FilterDesign, KalmanFilter, design_filter
 from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.controllers.lqr import Gains, design, initial_weights
+from gyromj.controllers.record import ControlRecord
 from gyromj.errors import ConfigError
 from gyromj.model import FREE_BASE, Scene, platform_on_free_base, sensor_slice
 from gyromj.names import CORRECTION_MOTORS, SPIN_JOINTS
@@ -216,8 +217,10 @@ class PlatformController:
         self.ff_data = mujoco.MjData(self.ff_model)
         self.layout = period_layout(scene.model, self.ff_model, s.platform.mount)
         self.design = period_design(scene, believed, self.gains)
-        # u_p and u_k are written where the logs read them
-        self.work = period.new_work()._replace(u_p=scene.control.feedforward, u_k=scene.control.correction)
+        self.work = period.new_work()
+        # What this period decided, emitted to the loggers and the statistics (gyromj.components): the
+        # period's reference and its work's torques, rewritten in place each period.
+        self.record = ControlRecord(feedforward=self.work.u_p, correction=self.work.u_k)
         self.reference_now = np.zeros((3, 3))  # the period's reference (at rest: the zeros, never written)
 
         # The ideal sensors' noise, NOISE_BLOCK periods drawn at once (see _noise).
@@ -394,8 +397,7 @@ class PlatformController:
         if self.filter is not None:
             self.last_correction = self.work.u_k.copy()  # the filter's model input of the next period
         if self.cone is not None:  # (at rest the record's reference stays the zeros it was made with)
-            record = self.scene.control
-            record.reference[:3], record.reference[3:] = reference[0], reference[1]
+            self.record.reference[:3], self.record.reference[3:] = reference[0], reference[1]
 
     @property
     def periods(self) -> int:
