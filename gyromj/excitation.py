@@ -176,10 +176,18 @@ class PedestalRecorder:
         rate = d.site_xmat[self.site].reshape(3, 3) @ d.sensordata[self.gyro]
         self.rows.append((d.time, pitch, roll, rate[1], rate[0]))
 
-    def save(self) -> Path:
+    def save(self, force: bool = False, complete: bool = True) -> Path:
+        """Write the recording by gyromj.outputs' rule (a new file renamed into place; an existing one
+        replaced only with force, and only by a complete run's); returns where it landed."""
+        from gyromj.outputs import write_file
+
         rows = np.array(self.rows)
         s = self.scene.scenario
         meta = json.dumps({"scenario": s.name, "seed": s.seed, "parameters": s.flat()}, default=str)
         angles = {"pitch_angle": rows[:, 1] - rows[0, 1], "tilt_angle": rows[:, 2] - rows[0, 2]}
-        np.savez_compressed(self.path, t=rows[:, 0], pitch_rate=rows[:, 3], tilt_rate=rows[:, 4], meta=meta, **angles)
-        return self.path
+
+        def write(temporary: Path) -> None:
+            with temporary.open("wb") as f:  # a file object: numpy adds no .npz to the temporary name
+                np.savez_compressed(f, t=rows[:, 0], pitch_rate=rows[:, 3], tilt_rate=rows[:, 4], meta=meta, **angles)
+
+        return write_file(self.path, write, force, complete)

@@ -5,9 +5,13 @@ The rule, for every file and folder any command writes:
 * checked before any work starts (:func:`check_file`, :func:`check_folder`, :func:`check_distinct`): the
   parent folder exists, is a folder and is writable, the paths of one command are distinct, and an
   existing file or folder is refused unless ``--force``;
-* written under a temporary name in the same folder and renamed into place only when complete
-  (:func:`replacing`, :func:`replacing_folder`): an existing one is replaced only on success, and without
-  force a file that appeared meanwhile is never replaced;
+* written under a temporary name in the same folder, flushed to disk, and renamed into place only when
+  complete (:func:`replacing`, :func:`write_file`, :func:`replacing_folder`): an existing one is replaced
+  only on success, and without force a file that appeared meanwhile is never replaced;
+* what an interrupted or failed run leaves (its log, its summary, its recording) never replaces an
+  existing file, even with force: it lands as ``FILE.partial`` beside it (:func:`landing`);
+* a folder output is built as a new folder and its files moved into place: with force, files of the
+  same names are replaced and every other file in the folder is left as it is;
 * a log is claimed for its whole run (:class:`Claim`, a lock on ``FILE.partial``): a second run writing
   the same path is refused at once.
 """
@@ -21,7 +25,7 @@ import shutil
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from gyromj.errors import ConfigError, OutputWriteError
@@ -83,20 +87,22 @@ def check_output_path(path: Path, force: bool, flag: str = "--out") -> None:
 
 
 def check_folder(path: Path | str, flag: str, force: bool = False) -> Path:
-    """A folder a command will fill: refused if it exists (unless force; then it is replaced whole, once
-    the new one is complete), if it is the current folder or one above it, or if it cannot be made."""
+    """A folder a command will fill: refused if it exists (unless force; then the command's files are moved
+    into it once all are complete, replacing those of the same names only), if it is the current folder
+    or one above it, or if it cannot be made."""
     if not str(path).strip():
         raise LogPathError(f"{flag}: the path is empty; name a folder")
     path = Path(path)
     here = Path.cwd().resolve()
-    if path.resolve() == here or path.resolve() in here.parents:  # --force would replace what holds the cwd
+    if path.resolve() == here or path.resolve() in here.parents:  # outputs mixed with whatever is there
         raise LogPathError(f"{flag} {path}: is the current folder or holds it; name a folder of its own")
     _check_parent(path, flag)
     if path.exists() and not path.is_dir():
         raise LogPathError(f"{flag} {path}: exists and is a file, not a folder")
     if path.exists() and not force:
         raise LogPathError(
-            f"{flag} {path}: the folder exists; pass --force to replace it (once the new one is complete)"
+            f"{flag} {path}: the folder exists; pass --force to write into it (its files of the same names "
+            "replaced once the new ones are complete; no other file touched)"
         )
     return path
 
@@ -117,22 +123,44 @@ def partial_path(path: Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+def landing(path: Path, complete: bool) -> Path:
+    """Where an output lands: FILE, unless the run that made it did not complete and FILE exists, which
+    only a complete output replaces (the incomplete one then lands as FILE.partial beside it)."""
+    path = Path(path)
+    return path if complete or not path.exists() else partial_path(path)
+
+
+def _sync(path: Path) -> None:
+    """Flush a file (or a folder's entries) to disk, so that a rename never publishes an empty file."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _appeared(final: Path, temporary: Path) -> str:
+    return f"{final}: appeared while this command ran; the new file was kept as {temporary}"
+
+
 def publish(temporary: Path, final: Path, force: bool) -> None:
     """Rename a complete temporary file into place: replacing only with force; without it a file that
-    appeared at final meanwhile is kept, and the new one stays at its temporary name."""
+    appeared at final meanwhile is kept, and the new one stays at its temporary name (Appeared)."""
+    _sync(temporary)
     if force:
         os.replace(temporary, final)
-        return
-    try:
-        os.link(temporary, final)  # atomic, and fails if final exists
-    except FileExistsError:
-        raise LogPathError(f"{final}: appeared while this command ran; the new file was kept as {temporary}") from None
-    except OSError:  # a file system without hard links: rename, after a last check
-        if final.exists():
-            raise LogPathError(f"{final}: appeared while this command ran; kept as {temporary}") from None
-        os.rename(temporary, final)
-        return
-    temporary.unlink()
+    else:
+        try:
+            os.link(temporary, final)  # atomic, and fails if final exists
+        except FileExistsError:
+            raise Appeared(_appeared(final, temporary)) from None
+        except OSError:  # a file system without hard links: rename, after a last check
+            if final.exists():
+                raise Appeared(_appeared(final, temporary)) from None
+            os.rename(temporary, final)
+        else:
+            temporary.unlink()
+    _sync(_parent(final))
 
 
 @contextlib.contextmanager
@@ -152,16 +180,40 @@ def replacing(path: Path, force: bool = False) -> Iterator[Path]:
         raise
 
 
-def write_text(path: Path, text: str, force: bool = False) -> Path:
-    with replacing(path, force) as temporary:
-        temporary.write_text(text)
-    return path
+def write_file(path: Path, write: Callable[[Path], object], force: bool = False, complete: bool = True) -> Path:
+    """Write one output by the rule: write(temporary) fills a temporary file beside it, which is then
+    published at :func:`landing` (path, or path.partial for an incomplete output over an existing file).
+    Returns where it landed."""
+    target = landing(path, complete)
+    with replacing(target, force) as temporary:
+        write(temporary)
+    return target
+
+
+def write_text(path: Path, text: str, force: bool = False, complete: bool = True) -> Path:
+    return write_file(path, lambda temporary: temporary.write_text(text), force, complete)
+
+
+def _move_into(new: Path, folder: Path) -> None:
+    """Move every file of the folder new into folder (sub-folders made as needed), each replacing only the
+    file of its own name; every other file in folder is left as it is."""
+    for source in sorted(p for p in new.rglob("*") if not p.is_dir()):
+        target = folder / source.relative_to(new)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if target.is_dir():
+            raise OutputWriteError(f"{target}: is a folder where this command writes a file; move it away")
+        _sync(source)
+        os.replace(source, target)
+    for sub in sorted((p for p in new.rglob("*") if p.is_dir()), reverse=True):
+        _sync(folder / sub.relative_to(new))
+    _sync(folder)
 
 
 @contextlib.contextmanager
 def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path`` to fill; on success it takes the place of ``path``
-    (an existing one, with force, is removed only then); on failure it is removed."""
+    """Yield a temporary folder beside ``path`` to fill; on success it becomes ``path``, or, when ``path``
+    exists (then only with force), its files are moved into it, replacing the files of the same names
+    and no other (a file the command did not write there is never removed); on failure it is removed."""
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     shutil.rmtree(temporary, ignore_errors=True)
@@ -171,12 +223,13 @@ def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
         if path.exists():
             if not force:
                 raise Appeared(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
-            old = path.with_name(f".{path.name}.{os.getpid()}.old")
-            os.rename(path, old)
-            os.rename(temporary, path)
-            shutil.rmtree(old, ignore_errors=True)
+            _move_into(temporary, path)
+            shutil.rmtree(temporary)  # empty folders by now
         else:
+            for sub in [temporary, *(p for p in temporary.rglob("*") if not p.is_dir())]:
+                _sync(sub)
             os.rename(temporary, path)
+            _sync(_parent(path))
     except BaseException as exc:
         if not isinstance(exc, Appeared):
             shutil.rmtree(temporary, ignore_errors=True)

@@ -14,6 +14,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -39,11 +40,14 @@ FATAL_WARNINGS = np.array(
 
 @dataclass
 class RunResult:
-    """What a run returns: its summary, the scene and the final state."""
+    """What a run returns: its summary, the scene and the final state; pedestal_record: where the
+    pedestal's recording landed when one was asked for (FILE, or FILE.partial beside an existing one when
+    the run did not complete), else None."""
 
     summary: RunSummary
     scene: Scene
     data: mujoco.MjData
+    pedestal_record: Path | None = None
 
     @property
     def interrupted(self) -> bool:

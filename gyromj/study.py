@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gyromj.outputs import check_output_path, companion_log_path, partial_path
+from gyromj.outputs import check_file, check_output_path, companion_log_path, partial_path
 from gyromj.scenario import Scenario, validate
 from gyromj.summary import LogRecord, Part, RunSummary
 
@@ -247,6 +247,7 @@ def run_scenario(
     companions: bool = True,
     log: LogOptions | None = None,
     record_pedestal: Path | None = None,
+    force: bool = False,
     scene: Scene | None = None,
     controller: object | None = None,
     observers: Sequence[object] = (),
@@ -262,7 +263,8 @@ def run_scenario(
     companions: also run the companions the scenario's ``[study]`` asks for (other seeds, the control-off
     baseline) in worker processes; log: a gyromj.mcaplog.LogOptions for the primary's log (the
     companions log beside it if it asks, LogOptions.companions), None: no logs; record_pedestal: also
-    record the pedestal's motion to this .npz file; scene: the scenario's scene, if already built;
+    record the pedestal's motion to this .npz file; force: replace an existing record_pedestal file (once
+    the run completes; each log says its own, LogOptions.force); scene: the scenario's scene, if already built;
     controller, observers: the primary run's (see gyromj.assembly.assemble); duration: run that long [s]
     (the companions too) instead of scenario.duration, the scenes being the scenario's as given; stop():
     polled once per control period, True ends every run early with its log closed; announce(text):
@@ -284,7 +286,9 @@ def run_scenario(
     s = scenario
     companion_paths_by_label = companion_logs(s, log) if companions else {}
     companion_paths = list(companion_paths_by_label.values())
-    if log is not None:  # every output checked before any work
+    if record_pedestal is not None:  # every output checked before any work
+        check_file(record_pedestal, "record_pedestal", force, (".npz",))
+    if log is not None:
         check_output_path(Path(log.path), log.force)
         for label, path in companion_paths_by_label.items():
             check_output_path(path, log.force, flag=f"the {label} companion's log (--companion-logs)")
@@ -328,8 +332,7 @@ def run_scenario(
                 raise Interrupted("interrupted during start-up, before the run began: nothing was written")
             if companions:
                 summary = merge(s, summary, results)
-            if recorder is not None:
-                recorder.save()
+            pedestal_written = recorder.save(force, complete=not summary.interrupted) if recorder else None
             if primary_log is not None:
                 summary = primary_log.finish(summary)
     except PhysicsError:
@@ -338,7 +341,7 @@ def run_scenario(
         # a stop during start-up writes nothing, not even what a companion began before it was ended
         _remove_unstarted(companion_paths, existing, even_with_data=isinstance(exc, Interrupted))
         raise
-    return RunResult(summary=summary, scene=scene, data=data)
+    return RunResult(summary=summary, scene=scene, data=data, pedestal_record=pedestal_written)
 
 
 def run(
@@ -367,16 +370,18 @@ def run_study(
     duration: float | None = None,
     log: LogOptions | None = None,
     record_pedestal: Path | None = None,
+    force: bool = False,
     stop: Callable[[], bool] | None = None,
     announce: Callable[[str], None] | None = None,
 ) -> RunSummary:
     """Run a scenario with its companion runs and return the summary ``gyromj run`` prints (its
     ``to_dict()`` is the ``--summary-json`` content): ``run_scenario(...).summary``, a wrapper with no
-    lifecycle of its own (see :func:`run_scenario` for log, record_pedestal, stop and announce).
+    lifecycle of its own (see :func:`run_scenario` for log, record_pedestal, force, stop and announce).
 
     duration: overrides scenario.duration [s] (companions too: the scenario's duration itself, which
     the prescribed excitation is scaled over).
     Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
     """
     s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
-    return run_scenario(s, log=log, record_pedestal=record_pedestal, stop=stop, announce=announce).summary
+    options = {"log": log, "record_pedestal": record_pedestal, "force": force, "stop": stop, "announce": announce}
+    return run_scenario(s, **options).summary

@@ -76,6 +76,62 @@ def test_force_replaces_only_on_success(tmp_path, capsys):
     assert scan(old).closed
 
 
+def test_an_interrupted_run_with_force_replaces_no_summary_and_no_recording(tmp_path):
+    # Ctrl-C of a run with --force: the user's summary and recording stay; the interrupted run's land beside
+    summary, record = tmp_path / "summary.json", tmp_path / "pedestal.npz"
+    summary.write_text("the user's summary")
+    record.write_bytes(b"the user's recording")
+    out = tmp_path / "run.mcap"
+    proc = _start(tmp_path, "--duration", "60", "--out", str(out), "--force",
+                  "--summary-json", str(summary), "--record-pedestal", str(record))  # fmt: skip
+    _wait_for(tmp_path / "run.mcap.partial", proc)
+    proc.send_signal(signal.SIGINT)
+    stdout, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert summary.read_text() == "the user's summary" and record.read_bytes() == b"the user's recording"
+    kept = json.loads((tmp_path / "summary.json.partial").read_text())
+    assert kept["interrupted"] is True and kept["sim_time_s"] > 0.5
+    assert len(np.load(tmp_path / "pedestal.npz.partial")["t"]) > 0
+    assert f"summary written to {tmp_path / 'summary.json.partial'}" in stdout  # where it is, truly
+    assert f"pedestal motion recorded to {tmp_path / 'pedestal.npz.partial'}" in stdout
+
+
+def test_a_recording_replaced_with_force_is_a_new_file_not_the_old_one_rewritten(tmp_path, capsys):
+    record, other_name = tmp_path / "pedestal.npz", tmp_path / "same-file-other-name.npz"
+    record.write_bytes(b"the user's recording")
+    os.link(record, other_name)  # one file, two names: writing in place would change both
+    assert main(["run", "rest", *QUICK, "--record-pedestal", str(record), "--force", "--no-log"]) == 0
+    assert other_name.read_bytes() == b"the user's recording"
+    assert len(np.load(record)["t"]) > 0
+
+
+def test_a_folder_output_with_force_keeps_every_file_it_did_not_write(tmp_path, capsys):
+    folder = tmp_path / "figures"
+    folder.mkdir()
+    log = folder / "run.mcap"  # the input log, lying in the output folder
+    assert main(["run", "rest", *QUICK, "--out", str(log)]) == 0
+    (folder / "notes.txt").write_text("the user's notes")
+    assert main(["plot", str(log), "--out", str(folder), "--force"]) == 0
+    assert main(["linearize", "--bode", str(folder), "--force"]) == 0
+    assert (folder / "notes.txt").read_text() == "the user's notes" and scan(log).closed
+    written = {p.name for p in folder.iterdir()} - {"notes.txt", "run.mcap"}
+    assert any(name.endswith(".png") for name in written), written  # the outputs did land there
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left behind
+
+
+def test_a_file_that_appears_meanwhile_is_kept_and_so_is_the_new_one_where_the_message_says(tmp_path):
+    from gyromj.outputs import Appeared, replacing
+
+    target = tmp_path / "out.txt"
+    with pytest.raises(Appeared) as caught:
+        with replacing(target) as temporary:
+            temporary.write_text("new")
+            target.write_text("appeared meanwhile")
+    assert target.read_text() == "appeared meanwhile"
+    kept = Path(str(caught.value).rsplit("kept as ", 1)[1])
+    assert kept.read_text() == "new"
+
+
 def test_two_outputs_of_one_command_may_not_share_a_path(tmp_path, capsys):
     same = tmp_path / "x.mcap"
     assert main(["run", "rest", *QUICK, "--out", str(same), "--summary-json", str(same)]) == EXIT_BAD_INPUT

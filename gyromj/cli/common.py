@@ -71,10 +71,12 @@ def output_folder(path: str, flag: str, args: argparse.Namespace) -> Path:
     return check_folder(path, flag, getattr(args, "force", False))
 
 
-def write_json(path: Path, data: dict, args: argparse.Namespace) -> None:
+def write_json(path: Path, data: dict, args: argparse.Namespace, complete: bool = True) -> Path:
+    """Write a JSON output; an incomplete run's never replaces an existing file (gyromj.outputs.landing).
+    Returns where it landed."""
     from gyromj.outputs import write_text
 
-    write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n", getattr(args, "force", False))
+    return write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n", getattr(args, "force", False), complete)
 
 
 class StopSignal:

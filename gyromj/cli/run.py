@@ -51,7 +51,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gyromj.errors import Interrupted, PhysicsError
     from gyromj.mcaplog import LogOptions
     from gyromj.outputs import default_log_path
-    from gyromj.study import run_study
+    from gyromj.study import run_scenario
 
     s = load_scenario(args)
     summary_path = output_file(args.summary_json, "--summary-json", args) if args.summary_json is not None else None
@@ -91,7 +91,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     with StopSignal() as stop:
         try:
-            summary = run_study(s, log=log, record_pedestal=record_path, stop=stop, announce=announce)
+            options = {"log": log, "record_pedestal": record_path, "force": args.force, "announce": announce}
+            result = run_scenario(s, stop=stop, **options)
         except Interrupted as exc:
             print(f"gyromj run: {exc} (by {signal.Signals(stop.received).name})", file=sys.stderr)
             return 128 + stop.received
@@ -99,13 +100,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             if log is not None:
                 print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
             raise
+    summary = result.summary
     for line in summary_lines(summary):
         print(line)
-    if record_path is not None:
-        print(f"  pedestal motion recorded to {record_path}")
-    if summary_path is not None:
-        write_json(summary_path, summary.to_dict(), args)
-        print(f"  summary written to {summary_path}")
+    if result.pedestal_record is not None:
+        print(f"  pedestal motion recorded to {result.pedestal_record}")
+    if summary_path is not None:  # an interrupted run's never replaces an existing file (FILE.partial beside it)
+        written = write_json(summary_path, summary.to_dict(), args, complete=not summary.interrupted)
+        print(f"  summary written to {written}")
     files = log_lines(summary)
     if stop.received is not None:
         name = signal.Signals(stop.received).name
