@@ -23,12 +23,13 @@ import json
 import math
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
+
+from gyromj.executor import LocalExecutor
 
 # Each a whole fraction of the 1 ms control period: 10, 8, 6, 5 and 4 steps.
 LADDER = (1.0e-4, 1.25e-4, 1.0e-3 / 6, 2.0e-4, 2.5e-4)
@@ -280,7 +281,7 @@ def study(ladder: Sequence[float], workers: int = 2) -> dict:
         jobs += [("gyro", h, 1), ("gyro", h, 2), ("heave", h, None), ("energy", h, None)]
     for h in (*ladder, reference):
         jobs += [("headline", h, key) for key in HEADLINE_RUNS]
-    with ProcessPoolExecutor(workers) as pool:
+    with LocalExecutor(workers) as pool:  # supervised: its workers die with this process
         results = dict(zip(jobs, pool.map(_job, jobs)))
     reference_figures = {}
     for key in HEADLINE_RUNS:

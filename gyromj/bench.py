@@ -147,12 +147,15 @@ def user_run(scenario: str, duration: float, overrides: list[str], folder: Path)
     scene, its companions and log writers, the logs written beside each other), seen from outside."""
     import os
 
+    from gyromj.supervise import bound_to_parent
+
     out = folder / "user.mcap"
     command = [sys.executable, "-m", "gyromj", "run", scenario, "--duration", repr(duration), "--out", str(out),
                "--force", "--set", "sim.progress=false", *[a for o in overrides for a in ("--set", o)]]  # fmt: skip
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                   preexec_fn=bound_to_parent)  # fmt: skip
     return time.perf_counter() - start
 
 
@@ -198,11 +201,13 @@ def peak_memory_mb(scenario: str, duration: float) -> float:
     program as a user starts it, ``python -m gyromj``; its peak from the kernel's account of it)."""
     import os
 
+    from gyromj.supervise import bound_to_parent
+
     with tempfile.TemporaryDirectory() as tmp, (Path(tmp) / "output.txt").open("w+") as output:
         command = [sys.executable, "-m", "gyromj", "run", scenario, "--duration", repr(duration),
                    "--out", str(Path(tmp) / "r.mcap"), "--set", "sim.progress=false", "--set", "study.seeds=1",
                    "--set", "study.control_off_baseline=false"]  # fmt: skip
-        child = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, cwd=tmp)
+        child = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, cwd=tmp, preexec_fn=bound_to_parent)
         _, status, usage = os.wait4(child.pid, 0)  # this child's own resource use, not every child's so far
         child.returncode = os.waitstatus_to_exitcode(status)
         if child.returncode:

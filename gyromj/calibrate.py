@@ -248,9 +248,9 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
     a bounded quasi-Newton search (L-BFGS-B, its gradient by forward differences evaluated in parallel)
     descends from its best and from the scenario's values, and the better end is kept, so that a bound
     that binds is met, not approached."""
-    from concurrent.futures import ProcessPoolExecutor
-
     from scipy.optimize import differential_evolution, minimize
+
+    from gyromj.executor import LocalExecutor
 
     objective = Objective(scenario, given, prior_weight)
     bounds = np.array(search_bounds())
@@ -262,14 +262,16 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
         print(f"  generation {generation}/{generations}: best objective {intermediate_result.fun:.4g} "
               f"({time.perf_counter() - started:.0f} s)", flush=True)  # fmt: skip
 
-    result = differential_evolution(
-        objective, bounds, maxiter=generations, popsize=popsize, seed=seed, workers=workers,
-        updating="deferred" if workers > 1 else "immediate", polish=False, tol=1e-8, x0=objective.prior,
-        callback=progress,
-    )  # fmt: skip
-    x, cost, evaluations = result.x, float(result.fun), int(result.nfev)
-    if polish:
-        with ProcessPoolExecutor(workers) as pool:
+    # one supervised pool for the search and the polish: its workers die with this process and ignore
+    # Ctrl-C (the parent's to handle), so an interruption prints no worker's traceback
+    with LocalExecutor(workers) as pool:
+        result = differential_evolution(
+            objective, bounds, maxiter=generations, popsize=popsize, seed=seed,
+            workers=pool.map if workers > 1 else 1, updating="deferred" if workers > 1 else "immediate",
+            polish=False, tol=1e-8, x0=objective.prior, callback=progress,
+        )  # fmt: skip
+        x, cost, evaluations = result.x, float(result.fun), int(result.nfev)
+        if polish:
 
             def with_gradient(x0: np.ndarray) -> tuple[float, np.ndarray]:
                 # forward differences, a step of POLISH_STEP of each bound's range (inward at the upper

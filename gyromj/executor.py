@@ -34,9 +34,22 @@ class LocalExecutor:
         with interrupts_held():  # a submit may start a worker process
             return self.pool.submit(fn, *args)
 
+    def map(self, fn: Callable, iterable) -> list:
+        """[fn(x) for x in iterable] on the workers, in order (a drop-in for a pool's map: scipy's
+        ``workers=`` takes it)."""
+        futures = [self.submit(fn, x) for x in iterable]
+        return [f.result() for f in futures]
+
     def request_stop(self) -> None:
         """Ask the running tasks to stop early and cleanly (they poll it; their logs are closed)."""
         self.stop_event.set()
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        self.close(cancel=exc is not None)  # an interruption or a failure ends the workers at once
+        return False
 
     def close(self, cancel: bool = False) -> None:
         """Wait for the submitted work; cancel: end the workers at once instead (their work is lost)."""

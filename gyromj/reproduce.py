@@ -238,11 +238,15 @@ def commit() -> str:
 
 
 def _run(cmd: list[str], log: Path) -> tuple[int, float]:
+    from gyromj.supervise import bound_to_parent
+
     start = time.perf_counter()
     gyromj = [sys.executable, "-m", "gyromj", *cmd[1:]]
     with log.open("w") as f:
         # cwd: the output folder, so that `-m` imports the installed package (not a source tree in the cwd)
-        rc = subprocess.run(gyromj, stdout=f, stderr=subprocess.STDOUT, cwd=log.parent).returncode
+        # bound_to_parent: a SIGKILL of reproduce takes the command it runs with it
+        rc = subprocess.run(gyromj, stdout=f, stderr=subprocess.STDOUT, cwd=log.parent,
+                            preexec_fn=bound_to_parent).returncode  # fmt: skip
     return rc, time.perf_counter() - start
 
 

@@ -1,10 +1,10 @@
 """Child processes that never outlive their parent, and a stop request they can see.
 
-Every process gyromj starts (log writers, companion, sweep and tune workers) calls
-:func:`die_with_parent` first: the kernel kills it when its parent dies (Linux ``PR_SET_PDEATHSIG``),
-and a watchdog thread ends it within ``WATCHDOG_S`` if its parent changes (any platform, and the case
-where the parent thread that started it, not the parent process, ended). So a SIGKILLed run leaves no
-orphan behind.
+Every process gyromj starts (log writers; companion, sweep, tune, calibration and accuracy workers) calls
+:func:`die_with_parent` first (a command it runs: :func:`bound_to_parent`): the kernel kills it when its
+parent dies (Linux ``PR_SET_PDEATHSIG``), and a watchdog thread ends it within ``WATCHDOG_S`` if its parent
+changes (any platform, and the case where the parent thread that started it, not the parent process,
+ended). So a SIGKILLed command leaves no orphan behind.
 
 SIGINT and SIGTERM are the parent's to handle: the children ignore them (a terminal's Ctrl-C reaches
 the whole process group) and stop when the parent asks, through :data:`STOP`, an event shared with the
@@ -46,6 +46,21 @@ def die_with_parent(parent: int | None = None) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="gyromj-parent-watchdog", daemon=True).start()
+
+
+def bound_to_parent() -> None:
+    """``preexec_fn`` of a command gyromj runs (subprocess): the kernel kills it when gyromj dies (Linux;
+    the command's own children are bound to it in turn). A thread cannot be started there, so this is
+    the PR_SET_PDEATHSIG half of :func:`die_with_parent`."""
+    parent = os.getppid()
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def ignore_interrupts() -> None:

@@ -366,6 +366,52 @@ def test_sigkill_leaves_no_child_alive(tmp_path):
     assert [pid for pid in children if _alive(pid)] == []
 
 
+# The commands that start worker processes or run other gyromj commands, each started small
+STUDIES = {
+    "calibrate": ["calibrate", "--fit", "--out", "fit.toml", "--generations", "3", "--popsize", "2", "--workers", "2"],
+    "accuracy": ["accuracy", "--ladder", "1e-4,2e-4", "--workers", "2", "--out", "accuracy"],
+    "reproduce": ["reproduce", "--quick", "--workers", "2", "--out", "report"],
+}
+
+
+def _start_study(tmp_path: Path, name: str) -> tuple[subprocess.Popen, set[int]]:
+    """A study started as a terminal starts it, once it has worker processes (or commands) of its own."""
+    proc = subprocess.Popen([GYROMJ, *STUDIES[name]], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=_terminal_like)  # fmt: skip
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        children = _descendants(proc.pid)
+        if len(children) >= 2:
+            time.sleep(1.0)  # let them start their work (and, for reproduce, their own children)
+            return proc, children | _descendants(proc.pid)
+        time.sleep(0.2)
+    proc.kill()
+    raise AssertionError(f"{name} never started a worker")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+@pytest.mark.parametrize("name", sorted(STUDIES))
+def test_sigkill_of_a_study_leaves_no_worker_alive(tmp_path, name):
+    proc, children = _start_study(tmp_path, name)
+    proc.kill()
+    proc.communicate(timeout=30)
+    time.sleep(5.0)  # the issue's bound: none alive 5 s after the kill
+    assert [pid for pid in children if _alive(pid)] == []
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+def test_ctrl_c_of_a_calibration_prints_one_line_and_no_workers_traceback(tmp_path):
+    proc, children = _start_study(tmp_path, "calibrate")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert not (tmp_path / "fit.toml").exists()
+    time.sleep(2.0)
+    assert [pid for pid in children if _alive(pid)] == []
+
+
 def test_sigint_mid_run_closes_every_log_and_exits_130(tmp_path):
     out = tmp_path / "stopped.mcap"
     companion = out.with_name("stopped.control-off.mcap")
@@ -406,6 +452,25 @@ def test_sigint_at_start_up_exits_130_without_a_traceback(tmp_path, delay_s):
         assert not any(log.exists() for log in logs)
     for log in logs:
         assert not log.exists() or scan(log).closed, f"{log} left unclosed"
+
+
+def test_ctrl_c_while_the_commands_load_is_an_interruption_without_a_traceback(tmp_path):
+    # A Ctrl-C that lands while Python imports the commands (the first ~50 ms: too short to hit reliably
+    # with a timer) is raised here as the import of the command modules begins.
+    code = (
+        "import sys\n"
+        "class CtrlC:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'gyromj.cli.parser':\n"
+        "            raise KeyboardInterrupt\n"
+        "sys.meta_path.insert(0, CtrlC())\n"
+        "from gyromj.cli import main\n"
+        "sys.exit(main(['run']))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip().splitlines() == ["gyromj: interrupted by SIGINT while starting: nothing was done"]
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_companion_logs_only_when_asked(tmp_path):

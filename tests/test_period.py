@@ -15,8 +15,9 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from gyromj.controllers import period
-from gyromj.controllers.feedback import PlatformController
+from gyromj.controllers.feedback import PLATFORM_AXES, PlatformController
 from gyromj.model import build, set_platform_attitude
+from gyromj.names import CORRECTION_MOTORS
 
 from helpers import scenario
 
@@ -261,6 +262,58 @@ def test_the_feedforward_asks_the_platform_for_the_references_inertial_accelerat
         reference[0], abs=2e-3
     )  # the platform stands at the reference (the joints' small-angle sum)
     assert acc_world == pytest.approx(reference[2], abs=0.1)
+
+
+def test_the_feedforward_asks_the_platform_for_the_references_inertial_rate(moving_scene):
+    # The joints' rates mj_inverse is given make the platform turn at the reference's inertial rate, the
+    # base's turning taken out. Measured against the platform body's world angular velocity: the small-angle
+    # model leaves 1.2e-3 rad/s (the attitude of a few 10 mrad turning 0.5 rad/s); 0.01 holds it, against
+    # the base's 0.037 rad/s, which a wrong sign or axis of its part misplaces by 0.07.
+    scene, d = moving_scene
+    controller = PlatformController(scene)
+    controller.before_step(d)
+    base_rate = d.sensordata[controller.layout.base_gyro : controller.layout.base_gyro + 3]
+    assert np.abs(base_rate).max() > 0.03  # the base does turn
+    reference = np.array([[0.0, 0.0, 0.0], [0.5, -0.4, 0.3], [0.0, 0.0, 0.0]])
+    controller.feedforward(d, reference)
+    ff_model, e = controller.ff_model, mujoco.MjData(controller.ff_model)
+    e.qpos[:], e.qvel[:] = controller.ff_data.qpos, controller.ff_data.qvel
+    mujoco.mj_kinematics(ff_model, e)
+    mujoco.mj_comPos(ff_model, e)
+    mujoco.mj_comVel(ff_model, e)
+    assert _body_angular_velocity(ff_model, e, "platform") == pytest.approx(reference[1], abs=0.01)
+
+
+def test_the_friction_feedforward_is_the_friction_loss_along_the_desired_motion_smoothed_over_v_s():
+    # Coulomb friction (MuJoCo's frictionloss F) opposes a joint's motion; the feedforward adds
+    # F tanh(v / v_s) along the desired joint rate v: the whole loss, with the motion's sign, once |v| >> v_s
+    # (tanh 20 = 1 - 8e-18), and the linear share F v / v_s well below it (tanh x = x (1 - x^2 / 3): 0.08 %
+    # at x = 1/20, so 0.2 % holds it and a v_s misplaced by any factor fails)
+    s = scenario("control.friction_feedforward=true", "control.angle_noise=0", "control.rate_noise=0",
+                 "control.angle_bias=0", "control.rate_bias=0", name="battlefield")  # fmt: skip
+    scene = build(s)
+    d = scene.make_data()
+    mujoco.mj_forward(scene.model, d)
+    controller = PlatformController(scene)
+    controller.before_step(d)
+    v_s, layout = controller.design.friction_velocity, controller.layout
+    base_rate = d.sensordata[layout.base_gyro : layout.base_gyro + 3]
+    share = {"platform_roll": -20.0, "platform_pitch": 1 / 20, "platform_yaw": 0.0}  # v / v_s of each joint
+    reference = np.zeros((3, 3))
+    for joint, axis in PLATFORM_AXES.items():
+        reference[1, axis] = base_rate[axis] + share[joint] * v_s  # joint rate = inertial - base
+    controller.feedforward(d, reference)
+    friction = controller.design.friction * controller.work.friction_tanh
+    loss = scene.model.dof_frictionloss
+    for k, joint in enumerate(CORRECTION_MOTORS):
+        f = loss[scene.model.joint(joint).dofadr[0]]
+        assert f > 0  # the model does have friction there, or the test would prove nothing
+        if joint == "platform_roll":
+            assert friction[k] == pytest.approx(-f, rel=1e-12)  # the whole loss, against the motion's sign
+        elif joint == "platform_pitch":
+            assert friction[k] == pytest.approx(f / 20, rel=2e-3)
+        else:  # the yaw joint and the gyros' gimbals are held at rest: nothing to overcome
+            assert friction[k] == pytest.approx(0.0, abs=1e-12 * f)
 
 
 def test_the_command_is_the_feedforward_plus_minus_k_times_the_error():

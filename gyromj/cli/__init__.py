@@ -13,8 +13,27 @@ export-mjcf, view), :mod:`gyromj.cli.models` (linearize, compare, paper-model), 
 and ``run``). The command line is the top layer: no module of gyromj below it imports it.
 """
 
+import sys
+
 from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser, plain
-from gyromj.cli.parser import main, make_parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The ``gyromj`` command (:func:`gyromj.cli.parser.main`). The commands are imported here, inside
+    the error boundary, so that Ctrl-C while they load is an interruption like any other."""
+    try:
+        from gyromj.cli.parser import main as run_command
+    except KeyboardInterrupt:
+        print("gyromj: interrupted by SIGINT while starting: nothing was done", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return run_command(argv)
+
+
+def make_parser():
+    from gyromj.cli.parser import make_parser as every_command
+
+    return every_command()
+
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "Parser", "main",
            "make_parser", "plain"]  # fmt: skip
