@@ -48,7 +48,7 @@ from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_p
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.signals import TOPICS, Signals
 from gyromj.summary import LogRecord, RunSummary
-from gyromj.supervise import die_with_parent, ignore_interrupts, interrupts_held
+from gyromj.supervise import die_with_parent, ignore_interrupts, interruptible, interrupts_held
 
 EPOCH_NS = 1_262_304_000 * 10**9  # 2010-01-01T00:00:00Z (the paper's year): log time = EPOCH_NS + sim time
 # The default rates of the signal topics and of /tf: the viewers warn of topics above 60 Hz, and their
@@ -271,7 +271,8 @@ class McapLog:
             with interrupts_held():
                 self.process.start()
             child.close()
-            self._expect("ready")
+            with interruptible():  # waiting for the writer to start: a stop ends it here (aborted below)
+                self._expect("ready")
         except BaseException:  # Ctrl-C or a failure while the writer starts: leave no process, no file
             self.abort()
             raise

@@ -282,6 +282,7 @@ def run_scenario(
     from gyromj.mcaplog import McapLog
     from gyromj.model import build
     from gyromj.simulate import RunResult, loop
+    from gyromj.supervise import interruptible
 
     s = scenario
     companion_paths_by_label = companion_logs(s, log) if companions else {}
@@ -301,7 +302,8 @@ def run_scenario(
     try:
         # The contexts close in reverse: the companions are ended first, then the primary's log closed
         with contextlib.ExitStack() as contexts:
-            scene = scene or build(s)
+            with interruptible():  # nothing open yet: a stop ends the start-up at once
+                scene = scene or build(s)
             starting()
             primary_log = None
             if log is not None:
@@ -323,7 +325,8 @@ def run_scenario(
             parts += observers
             data = scene.make_data()
             length = s.duration if duration is None else duration
-            components = assemble(scene, duration=length, controller=controller, observers=parts)
+            with interruptible():  # the controller's design: the contexts above close what is open
+                components = assemble(scene, duration=length, controller=controller, observers=parts)
             summary = loop(scene, data, components, length, stop)
             if primary_log is not None:
                 primary_log.ended(summary)

@@ -24,6 +24,8 @@ PR_SET_PDEATHSIG = 1
 
 # Set in worker processes by worker_init: the parent's request that the runs stop early.
 STOP = None
+# True while the main thread is in a stretch of start-up that a stop signal may end at once (interruptible)
+_INTERRUPTIBLE = False
 
 
 def die_with_parent(parent: int | None = None) -> None:
@@ -94,3 +96,20 @@ def interrupts_held():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Mark a stretch of start-up that Ctrl-C or SIGTERM may end at once rather than at the next poll:
+    computation with nothing open to close (building the scene, designing the controller), or a wait whose
+    failure its caller cleans up. The command line's signal handler raises there (:func:`interruptible_now`)."""
+    global _INTERRUPTIBLE
+    before, _INTERRUPTIBLE = _INTERRUPTIBLE, True
+    try:
+        yield
+    finally:
+        _INTERRUPTIBLE = before
+
+
+def interruptible_now() -> bool:
+    return _INTERRUPTIBLE

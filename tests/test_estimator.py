@@ -12,7 +12,7 @@ import pytest
 from gyromj.cli import main
 from gyromj.controllers.estimator import KalmanFilter, design_filter
 from gyromj.controllers.feedback import PlatformController
-from gyromj.controllers.linearize import controlled_subsystem
+from gyromj.controllers.linearize import SUBSYSTEM_JOINTS, controlled_subsystem
 from gyromj.errors import ConfigError
 from gyromj.model import build, sensor_slice
 from gyromj.parameters import SENSOR_GRADES
@@ -87,6 +87,63 @@ def test_a_delayed_filter_carries_its_estimate_to_now():
         assert worst < 1e-9 * size, (n, worst, size)
         one_period = float(np.abs(np.diff(np.array(history), axis=0)).max())
         assert one_period > 1e3 * worst  # what a wrong bookkeeping would have missed by
+
+
+def test_the_filter_is_told_the_corrective_torque_the_motors_were_commanded():
+    # The filter's model x+ = Ad x + Bd u (the linearised subsystem about the reference) is driven by the
+    # corrective torque u_k: what each motor was commanded beyond the programmed control, ctrl - u_p (the
+    # paper's u = u_p + u_k). A filter told another input would predict another motion.
+    s = scenario("control.state_source=estimator", "control.mode=both", name="battlefield")
+    scene = build(s)
+    m, d = scene.model, scene.make_data()
+    controller = PlatformController(scene)
+    motors = controller.layout.motor_ids
+    steps = round(s.sim.ctrl_dt / m.opt.timestep)
+    told = 0.0
+    for _ in range(60):
+        controller.before_step(d)
+        commanded = d.ctrl[motors] - controller.record.feedforward
+        assert controller.last_correction == pytest.approx(commanded, rel=1e-12, abs=1e-15)
+        told = max(told, float(np.abs(commanded).max()))
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+    assert told > 1e-4  # the correction did act: a wrong input would have been seen
+
+
+def test_the_free_base_is_given_the_mounts_acceleration_from_its_accelerometer():
+    # An accelerometer reads the specific force f = R^T (a - g) (mount axes), so the free base's linear
+    # acceleration is a = R f + g. The launcher at rest, perfect sensors: f is gravity's reaction, 9.81 m/s^2
+    # upward, and a is zero but for the start's residual settling (measured 2.6e-5 m/s^2 along x; 1e-3
+    # holds it, 2e4 times below the 2 g that a wrong sign of either term gives the free base).
+    s = scenario("control.state_source=estimator", "control.mode=both", *PERFECT)
+    scene = build(s)
+    d = scene.make_data()
+    mujoco.mj_forward(scene.model, d)
+    controller = PlatformController(scene)
+    controller.before_step(d)
+    f = controller.reading.base_accel
+    assert np.linalg.norm(f) == pytest.approx(9.81, rel=1e-3)
+    v = controller.free_v
+    assert controller.ff_data.qacc[v : v + 3] == pytest.approx(np.zeros(3), abs=1e-3)
+
+
+def test_the_filters_reference_is_the_cone_at_the_readings_own_time():
+    # The filter follows the deviation from the commanded cone: yaw a cos(w t), pitch a sin(w t) [rad] (on
+    # the cone at yaw = a at t = 0), and their rates -a w sin(w t), a w cos(w t) [rad/s] (the conical scan,
+    # paper Figs. 19-20); before t = 0, the cone's start. A reference of another time (a delay's bookkeeping
+    # slipped) is off by a w dt.
+    s = scenario("control.state_source=estimator", name="conical-scan")
+    controller = PlatformController(build(s))
+    a, w = s.control.cone_half_angle, 2 * math.pi * s.control.cone_frequency
+    yaw, pitch = (SUBSYSTEM_JOINTS.index(j) for j in ("platform_yaw", "platform_pitch"))
+    rate = len(SUBSYSTEM_JOINTS)
+    for t in np.random.default_rng(5).uniform(0.0, 4.0, 50):
+        x_p = controller._reference_state(t)
+        assert x_p[[yaw, pitch]] == pytest.approx([a * math.cos(w * t), a * math.sin(w * t)], abs=1e-15)
+        assert x_p[[rate + yaw, rate + pitch]] == pytest.approx(
+            [-a * w * math.sin(w * t), a * w * math.cos(w * t)], abs=1e-15
+        )
+    assert controller._reference_state(-0.02).tolist() == controller._reference_state(0.0).tolist()
 
 
 @pytest.mark.parametrize(

@@ -92,7 +92,13 @@ class StopSignal:
         return self
 
     def _handle(self, signum, frame) -> None:
-        self.received = signum
+        from gyromj.supervise import interruptible_now
+
+        first, self.received = self.received is None, signum
+        if first and interruptible_now():  # a start-up stretch that ends at once (gyromj.supervise.interruptible)
+            from gyromj.errors import Interrupted
+
+            raise Interrupted("interrupted during start-up, before the run began: nothing was written")
 
     def __call__(self) -> bool:
         return self.received is not None
