@@ -21,14 +21,15 @@ Names are imported on first use, so that ``import gyromj`` (and ``gyromj --help`
 from __future__ import annotations
 
 from importlib import import_module
-from typing import TYPE_CHECKING
 
-from gyromj.errors import ConfigError, PhysicsError
+TYPE_CHECKING = False  # (typing's own, without importing typing: the command's start is this module's import)
 
 __version__ = "0.1.0"
 
 # public name -> (module, attribute)
 _LAZY = {
+    "ConfigError": ("gyromj.errors", "ConfigError"),
+    "PhysicsError": ("gyromj.errors", "PhysicsError"),
     "Scene": ("gyromj.model", "Scene"),
     "build": ("gyromj.model", "build"),
     "Scenario": ("gyromj.scenario", "Scenario"),
@@ -41,6 +42,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from gyromj.errors import ConfigError, PhysicsError
     from gyromj.model import Scene, build
     from gyromj.scenario import Scenario, bundled_scenarios
     from gyromj.scenario import load as load_scenario
@@ -56,6 +58,10 @@ def __getattr__(name: str):
         globals()[name] = value
         return value
     raise AttributeError(f"module 'gyromj' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:  # the API, though its names are imported on first use
+    return sorted({*globals(), *__all__})
 
 
 def linearize(scene, **options):

@@ -8,10 +8,13 @@ scheduler: the same functions run on the cluster's workers, which need gyromj in
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 from typing import Any
 
 from gyromj.supervise import interrupts_held, worker_init
@@ -54,12 +57,39 @@ class LocalExecutor:
     def close(self, cancel: bool = False) -> None:
         """Wait for the submitted work; cancel: end the workers at once instead (their work is lost)."""
         if cancel:
-            for process in list(getattr(self.pool, "_processes", {}).values()):
-                process.kill()
+            _kill_quietly(list(getattr(self.pool, "_processes", {}).values()))
         self.pool.shutdown(wait=True, cancel_futures=cancel)
 
     def describe(self) -> str:
         return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+
+
+def _children(pid: int) -> list[int]:
+    """The direct children of a process (Linux's /proc; elsewhere none are found)."""
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError, ValueError):
+            found += [int(c) for c in (task / "children").read_text().split()]
+    return found
+
+
+def _kill_quietly(workers: list) -> None:
+    """End worker processes and the processes they started, children first, each worker frozen meanwhile:
+    a child killed with its worker while it still read its start-up data (a log writer being spawned)
+    would otherwise print the truncated pickle's traceback. The children would die with their worker
+    anyway (gyromj.supervise); this only orders the deaths."""
+    frozen = []
+    for process in workers:
+        with contextlib.suppress(OSError, TypeError):
+            os.kill(process.pid, signal.SIGSTOP)
+            frozen.append(process)
+    for process in frozen:
+        for child in _children(process.pid):
+            with contextlib.suppress(OSError):
+                os.kill(child, signal.SIGKILL)
+    for process in workers:
+        with contextlib.suppress(OSError):
+            process.kill()
 
 
 class ClusterExecutor:

@@ -54,3 +54,22 @@ def weightless_mount_model(s: gyromj.Scenario, body: str):
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     return scene, m, d, linearize(scene, data=d, joints=joints, actuators=[]).A
+
+
+def _read_and_wait(payload: bytes) -> None:
+    import time
+
+    time.sleep(60)
+
+
+def spawn_a_slow_child(marker: str, size: int) -> None:
+    """A worker's task that starts a child of its own with a large start-up payload (as a companion run
+    starts its log writer), after touching marker: the child is still reading it for a while."""
+    import multiprocessing
+    from pathlib import Path
+
+    context = multiprocessing.get_context("spawn")
+    child = context.Process(target=_read_and_wait, args=(b"x" * size,))
+    Path(marker).touch()
+    child.start()
+    child.join()

@@ -401,6 +401,32 @@ def test_sigkill_of_a_study_leaves_no_worker_alive(tmp_path, name):
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+def test_a_worker_ended_while_it_starts_a_child_leaves_no_traceback(tmp_path):
+    # A companion run cancelled at Ctrl-C may be starting its log writer: the writer, still reading its
+    # start-up data (the compiled model) when its worker dies, printed the truncated pickle's traceback.
+    # Here the worker's child reads 300 MB (about a second), and the worker is ended meanwhile.
+    marker = tmp_path / "spawning"
+    code = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from gyromj.executor import LocalExecutor\n"
+        "from helpers import spawn_a_slow_child\n"
+        "pool = LocalExecutor(1)\n"
+        f"pool.submit(spawn_a_slow_child, {str(marker)!r}, 300_000_000)\n"
+        f"while not Path({str(marker)!r}).exists():\n"
+        "    time.sleep(0.01)\n"
+        "time.sleep(0.6)\n"  # (measured: the child reads from about 0.4 s to past 0.8 s)
+        "pool.close(cancel=True)\n"
+        "time.sleep(1.0)\n"  # what a dying child would print arrives meanwhile
+    )
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                          env=env)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
 def test_ctrl_c_of_a_calibration_prints_one_line_and_no_workers_traceback(tmp_path):
     proc, children = _start_study(tmp_path, "calibrate")
     proc.send_signal(signal.SIGINT)

@@ -15,18 +15,27 @@ and ``run``). The command line is the top layer: no module of gyromj below it im
 
 import sys
 
-from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser, plain
+_SHARED = ("EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "Parser", "plain")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The ``gyromj`` command (:func:`gyromj.cli.parser.main`). The commands are imported here, inside
-    the error boundary, so that Ctrl-C while they load is an interruption like any other."""
+    """The ``gyromj`` command (:func:`gyromj.cli.parser.main`). Everything is imported here, inside the
+    error boundary (this package's import is the console script's first step and imports nothing), so
+    that Ctrl-C while the commands load is an interruption like any other."""
     try:
         from gyromj.cli.parser import main as run_command
     except KeyboardInterrupt:
         print("gyromj: interrupted by SIGINT while starting: nothing was done", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return 130  # (gyromj.cli.common.EXIT_INTERRUPTED, not imported to say so)
     return run_command(argv)
+
+
+def __getattr__(name: str):  # what the commands share, from gyromj.cli.common on first use
+    if name in _SHARED:
+        from gyromj.cli import common
+
+        return getattr(common, name)
+    raise AttributeError(f"module 'gyromj.cli' has no attribute {name!r}")
 
 
 def make_parser():
