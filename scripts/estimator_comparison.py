@@ -6,7 +6,8 @@ with control off; a figure and a JSON of their figures.
     .venv/bin/python scripts/estimator_comparison.py --out /tmp/cmp --duration 5 --set sensors.grade=navigation
 
 Writes DIR/comparison.png (the platform's true inertial error against time, and the isolation ratio
-against frequency) and DIR/comparison.json (each run's figures). DIR must not exist unless --force.
+against frequency) and DIR/comparison.json (each run's figures). DIR must not exist unless --force
+(then the files are moved into it, replacing those of the same names only).
 """
 
 from __future__ import annotations
@@ -94,7 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, help="simulated time of each run [s]")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override (repeatable)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--force", action="store_true", help="replace DIR once the new one is complete")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an existing DIR (its files of the same names replaced once all are complete)",
+    )
     args = parser.parse_args(argv)
 
     import gyromj
