@@ -430,11 +430,13 @@ def parse_ladder(text: str) -> tuple[float, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``gyromj accuracy``'s options: the command line parses them, then calls :func:`run`."""
+    from gyromj.outputs import FORCE_INTO_FOLDER
+
     parser.add_argument("--ladder", default=",".join(f"{h:.6g}" for h in LADDER), metavar="H,H,...",
                         help="timesteps [s], each dividing the 1 ms control period (default: %(default)s)")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     parser.add_argument("--out", metavar="DIR", help="write accuracy.json and accuracy.png to DIR (created)")
-    parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
+    parser.add_argument("--force", action="store_true", help=FORCE_INTO_FOLDER)
 
 
 def run(args: argparse.Namespace) -> int:

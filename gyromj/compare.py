@@ -46,7 +46,7 @@ def comparison_scenario(s: Scenario, amplitude: float, closed: bool) -> Scenario
     excited = s.excitation.kind == "pedestal"
     if not (s.fixed_base or excited):
         raise ConfigError(
-            f"gyromj compare: scenario {s.name!r} moves the whole launcher; compare takes fixed-base scenarios "
+            f"scenario {s.name!r} moves the whole launcher; compare takes fixed-base scenarios "
             "(release, conical-scan, rest: the amplitude is the platform's initial displacement) or the pedestal "
             "excitation (pedestal-excitation: the amplitude scales the excitation)"
         )

@@ -22,6 +22,8 @@ from collections.abc import Callable
 
 import numba
 
+from gyromj.supervise import in_worker
+
 NO_CACHE = (
     "gyromj: numba finds no writable folder to cache the compiled kernels in (set NUMBA_CACHE_DIR to one); "
     "they are compiled in each process (about 6 s)"
@@ -84,7 +86,7 @@ def warm_up() -> None:
     kernels = [kernel for kernel, _ in _WARM_UP]
     if WARMED == tuple(kernels):
         return
-    if not compiled_already(kernels):
+    if not compiled_already(kernels) and not in_worker():  # (said once: by the command, not by its workers)
         print("gyromj: compiling the control period's kernels, once for this machine (about 6 s)", file=sys.stderr)
     for kernel, make_args in _WARM_UP:
         kernel(*make_args())

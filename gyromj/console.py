@@ -31,7 +31,10 @@ def summary_lines(summary: RunSummary) -> list[str]:
         lines.append("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in peaks.torque_nm.items()))
     control = summary.part(ControlFigures)
     if control is not None:
-        line = f"  control {control.mode} ({control.lqr_design} LQR, weights {control.lqr_weights}): "
+        if control.mode == "feedforward":  # the programmed control alone: no LQR acts (its gains go unused)
+            line = "  control feedforward only (programmed control, no LQR correction): "
+        else:
+            line = f"  control {control.mode} ({control.lqr_design} LQR, weights {control.lqr_weights}): "
         line += f"ITAE {control.itae_rad_s2:.3g} rad s^2"
         if control.settling_time_s is not None:
             line += f", settled to 2 % at {control.settling_time_s:.3f} s"

@@ -6,6 +6,7 @@ was never closed (a killed run: no summary, no index) up to its last complete ch
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -140,7 +141,40 @@ def describe(info: LogInfo) -> str:
         lines.append(
             "summary    " + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items())
         )
+        lines += _results(summary)
     return "\n".join(lines)
+
+
+def _results(summary: dict[str, str]) -> list[str]:
+    """The run's headline figures from the summary it was closed with (an unmeasured one with its reason)."""
+    values = {}
+    for key, text in summary.items():
+        with contextlib.suppress(ValueError):
+            values[key] = json.loads(text)
+    why = values.get("unmeasured") or {}
+
+    def figure(key: str, show) -> str:
+        value = values.get(key)
+        return show(value) if value is not None else f"not measured ({why.get(key, 'not in this log')})"
+
+    out = []
+    if "platform_rms_error_rad" in values:
+        out.append(
+            "results    platform inertial attitude error: rms "
+            + figure("platform_rms_error_rad", lambda v: f"{1e3 * v:.3g} mrad")
+            + ", peak " + figure("platform_peak_error_rad", lambda v: f"{1e3 * v:.3g} mrad")
+            + "; settling " + figure("settling_time_s", lambda v: f"to 2 % at {v:.3f} s")
+        )  # fmt: skip
+    if "isolation_db" in values:
+        out.append("           isolation [dB] " + figure("isolation_db", lambda v: ", ".join(
+            f"{k} Hz {d:.1f}" for k, d in v.items())))  # fmt: skip
+    if values.get("tracking_error_rel") is not None:
+        out.append(f"           cone tracking error {100 * values['tracking_error_rel']:.2f} % of the cone")
+    sigmas = {k: v for k, v in values.items() if k.startswith("sigma_accel_") and not k.endswith("_spread")}
+    if sigmas and all(v is not None for v in sigmas.values()):
+        named = (f"{k.removeprefix('sigma_accel_').removesuffix('_rad_s2')} {v:.3g}" for k, v in sigmas.items())
+        out.append("           launcher sigma of angular acceleration [rad/s^2]: " + ", ".join(named))
+    return out
 
 
 def message_class(schema: Schema):

@@ -30,6 +30,11 @@ from pathlib import Path
 
 from gyromj.errors import ConfigError, OutputWriteError
 
+# The --force of every command that writes a folder (replacing_folder)
+FORCE_INTO_FOLDER = (
+    "write into an existing DIR: its files of the same names replaced once all are complete, no other touched"
+)
+
 
 class LogPathError(ConfigError):
     """An output path cannot be used (missing folder, not writable, an existing file, a clash)."""
@@ -290,18 +295,25 @@ def default_log_path(scenario_name: str, folder: Path = Path("runs")) -> Path:
 
 
 def git_commit() -> str:
-    """The commit of the package's source tree when it is a git checkout, else 'unknown'."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
-    except (OSError, subprocess.SubprocessError):
+    """The commit the running package is, truthfully: its hash when the package's own files are tracked
+    files of a git checkout (an editable install, or the clone's root), followed by " (with uncommitted
+    changes)" when that checkout's tracked files differ from it; "unknown" for an installed package (a
+    wheel in a virtual environment is not the checkout it may lie in) or without git."""
+    package = Path(__file__).resolve().parent
+
+    def git(*args: str) -> subprocess.CompletedProcess | None:
+        try:
+            return subprocess.run(["git", *args], cwd=package, capture_output=True, text=True, timeout=5)
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    tracked = git("ls-files", "--error-unmatch", "__init__.py")
+    head = git("rev-parse", "HEAD")
+    if not (tracked and tracked.returncode == 0 and head and head.returncode == 0 and head.stdout.strip()):
         return "unknown"
+    status = git("status", "--porcelain", "--untracked-files=no")
+    dirty = status is None or status.returncode != 0 or bool(status.stdout.strip())
+    return head.stdout.strip() + (" (with uncommitted changes)" if dirty else "")
 
 
 def companion_log_path(primary: Path, label: str) -> Path:

@@ -227,14 +227,11 @@ def parameter_hash() -> str:
 
 
 def commit() -> str:
-    """The package's commit (gyromj.outputs.git_commit, as the logs record it), marked when the checkout has
-    uncommitted changes."""
+    """The package's commit, marked when the checkout has uncommitted changes (gyromj.outputs.git_commit, as
+    the logs record it)."""
     from gyromj.outputs import git_commit
 
-    found = git_commit()
-    status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
-                            cwd=Path(__file__).resolve().parent)  # fmt: skip
-    return found + (" (with uncommitted changes)" if found != "unknown" and status.stdout.strip() else "")
+    return git_commit()
 
 
 def _run(cmd: list[str], log: Path) -> tuple[int, float]:
@@ -354,10 +351,12 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``gyromj reproduce``'s options: the command line parses them, then calls :func:`run`."""
+    from gyromj.outputs import FORCE_INTO_FOLDER
+
     parser.add_argument("--out", required=True, metavar="DIR")
     parser.add_argument("--quick", action="store_true", help="shortened studies (tests)")
     parser.add_argument("--workers", type=int, default=2, help="studies run at once (default 2)")
-    parser.add_argument("--force", action="store_true", help="replace an existing DIR (once the new one is complete)")
+    parser.add_argument("--force", action="store_true", help=FORCE_INTO_FOLDER)
 
 
 def run(args: argparse.Namespace) -> int:

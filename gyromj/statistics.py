@@ -300,6 +300,8 @@ class Stabilisation(Blocked):
         points, reason = None, None
         if f.size:
             points = {str(k): float(np.interp(k, f, db)) for k in ISOLATION_FREQUENCIES}
+        elif self.scene.scenario.fixed_base:  # whatever the run's length
+            reason = "the base is fixed (fixed_base = true): no base motion to isolate from"
         elif self.welch.count < 8:
             reason = (
                 f"{self.welch.count} Welch segments, fewer than the 8 an isolation estimate needs: the run is too short"

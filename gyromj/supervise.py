@@ -78,6 +78,11 @@ def worker_init(stop_event, parent: int) -> None:
     STOP = stop_event
 
 
+def in_worker() -> bool:
+    """Whether this process is a worker of a gyromj.executor.LocalExecutor (worker_init ran here)."""
+    return STOP is not None
+
+
 def stop_requested() -> bool:
     """True once the parent asked the runs of this worker process to stop (False outside workers)."""
     return STOP is not None and STOP.is_set()

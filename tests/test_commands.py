@@ -137,3 +137,19 @@ def test_bench_breakdown_accounts_for_every_component_and_the_engine(tmp_path):
     assert parts["engine: mj_step"] == max(
         v for k, v in parts.items() if k not in ("Python in all (the above)", "control period in all")
     )
+
+
+def test_help_gives_the_defaults_and_marks_what_is_required(capsys):
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    shown = capsys.readouterr().out
+    assert "--grid KEY=V1,V2,..." in shown.split("\n\n")[0] and "[--grid" not in shown  # required: no brackets
+    assert "seeds per grid point: seed .. seed+N-1 (default: 1)" in " ".join(shown.split())
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "(default: battlefield)" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as refused:
+        main(["sweep", "--out", "never-made"])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("gyromj sweep: the following arguments are required: --grid") and "\n" not in err

@@ -63,5 +63,7 @@ def test_bad_input(tmp_path, capsys):
     assert main(["compare", "release", "--amplitudes", "0.01,x", "--out", str(tmp_path / "a")]) == EXIT_BAD_INPUT
     assert "--amplitudes" in capsys.readouterr().err
     assert main(["compare", "release", "--amplitudes", "2", "--out", str(tmp_path / "b")]) == EXIT_BAD_INPUT
+    capsys.readouterr()
     assert main(["compare", "bump", "--amplitudes", "0.01", "--out", str(tmp_path / "c")]) == EXIT_BAD_INPUT
-    assert "fixed-base" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "fixed-base" in err and err.startswith("gyromj compare: scenario 'bump'")  # the command named once

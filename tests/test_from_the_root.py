@@ -64,6 +64,16 @@ def test_the_readme_python_example_from_the_root(at_the_root):
     at_the_root([sys.executable, "-c", example], timeout=240)
 
 
+def test_the_readme_python_example_runs_nothing_when_a_worker_imports_it():
+    # spawned workers import the user's script again (as __mp_main__): at its top level the example may
+    # only import, define and guard, or each worker would run it all once more
+    import ast
+
+    for node in ast.parse(readme_example()).body:
+        guard = isinstance(node, ast.If) and ast.unparse(node.test) == "__name__ == '__main__'"
+        assert guard or isinstance(node, ast.Import | ast.ImportFrom | ast.FunctionDef), ast.unparse(node)
+
+
 def test_bench_user_run_from_the_root(at_the_root):
     out = at_the_root([GYROMJ, "bench", "bump", "--duration", "0.02", "--repeats", "1", "--user-run", "0.02"])
     assert "gyromj run bump --duration 0.02` as a user starts it" in out.stdout

@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -162,3 +163,15 @@ def test_no_compiled_kernel_takes_more_than_eight_parameters():
                 counts[f"{path.name}:{node.name}"] = len(node.args.args)
     assert len(counts) >= 15  # the walk found the kernels
     assert {name: n for name, n in counts.items() if n > 8} == {}
+
+
+def test_a_first_run_says_once_that_it_compiles_though_its_companion_compiles_too(tmp_path):
+    # A machine's first run (an empty numba cache): the command says it compiles, once; its companion
+    # (control off, a worker process) compiles too, silently.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    gyromj = str(Path(sys.executable).with_name("gyromj"))
+    run = subprocess.run([gyromj, "run", "battlefield", "--duration", "0.01", "--no-log"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert "companion runs in parallel: control-off" in run.stderr  # the worker did run
+    assert run.stderr.count("compiling the control period's kernels") == 1, run.stderr

@@ -495,3 +495,17 @@ def test_info_says_what_run_it_was(bump_log, capsys):
     assert f"control.mode {s.control.mode}" in printed
     assert f"physics step {s.sim.timestep * 1e3:.4g} ms" in printed
     assert "s of messages" in printed and "the run simulated" in printed
+
+
+def test_info_shows_the_runs_results_from_the_summary_it_was_closed_with(tmp_path, capsys):
+    # the headline figures, in the units it names, and an unmeasured one with its reason
+    log, record = tmp_path / "r.mcap", tmp_path / "r.json"
+    assert main(["run", "bump", "--duration", "0.3", "--out", str(log), "--summary-json", str(record)]) == 0
+    summary = json.loads(record.read_text())
+    capsys.readouterr()
+    assert main(["info", str(log)]) == 0
+    printed = capsys.readouterr().out
+    rms, peak = 1e3 * summary["platform_rms_error_rad"], 1e3 * summary["platform_peak_error_rad"]
+    assert f"platform inertial attitude error: rms {rms:.3g} mrad, peak {peak:.3g} mrad" in printed
+    assert f"isolation [dB] not measured ({summary['unmeasured']['isolation_db']})" in printed
+    assert f"pedestal_pitch {summary['sigma_accel_pedestal_pitch_rad_s2']:.3g}" in printed

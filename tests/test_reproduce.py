@@ -61,3 +61,35 @@ def test_the_committed_report_is_of_the_current_parameters():
         "docs/reproduction` (about 15 minutes) and commit it"
     )
     assert "QUICK RUN" not in text
+
+
+def test_the_commit_recorded_is_the_running_packages_own_and_says_when_it_is_dirty(tmp_path):
+    # The package's source copied into a new git checkout (tracked and committed): its commit, clean, then
+    # marked once a tracked file changes; the same source in an untracked folder of that checkout (as a
+    # wheel in a virtual environment inside a clone) is no checkout's commit: "unknown".
+    import shutil
+    import subprocess
+    import sys
+
+    import gyromj
+
+    source = Path(gyromj.__file__).parent
+    repo = tmp_path / "repo"
+    shutil.copytree(source, repo / "gyromj", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(source, repo / "venv" / "site" / "gyromj", ignore=shutil.ignore_patterns("__pycache__"))
+    (repo / ".gitignore").write_text("venv/\n")
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]
+    for args in (["init", "-q"], ["add", "gyromj", ".gitignore"], ["commit", "-qm", "c"]):
+        subprocess.run([*git, *args], check=True)
+    head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+
+    def recorded(site: Path) -> str:
+        code = "from gyromj.outputs import git_commit; print(git_commit())"
+        run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                             env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(site)}, check=True)  # fmt: skip
+        return run.stdout.strip()
+
+    assert recorded(repo) == head
+    (repo / "gyromj" / "names.py").write_text((repo / "gyromj" / "names.py").read_text() + "\n# changed\n")
+    assert recorded(repo) == head + " (with uncommitted changes)"
+    assert recorded(repo / "venv" / "site") == "unknown"

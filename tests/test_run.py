@@ -128,3 +128,12 @@ def test_view_without_a_display_says_so(monkeypatch, capsys):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["view", "rest"]) == EXIT_BAD_INPUT
     assert "no display" in capsys.readouterr().err
+
+
+def test_the_console_names_the_control_that_acted(capsys):
+    # feedforward only: the programmed control alone, no LQR (its gains are designed but never applied)
+    for mode, said, unsaid in (("feedforward", "control feedforward only (programmed control, no LQR", "LQR, weights"),
+                               ("both", "control both (discrete LQR, weights", "feedforward only")):  # fmt: skip
+        assert main(["run", "release", "--duration", "0.05", "--no-log", "--set", f"control.mode={mode}"]) == 0
+        out = capsys.readouterr().out
+        assert said in out and unsaid not in out, out

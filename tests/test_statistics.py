@@ -91,3 +91,17 @@ def test_no_companions_without_a_study():
     assert companions(scenario()) == {}
     # the baseline is of a controlled run only
     assert companions(scenario("study.control_off_baseline=true", "control.mode='none'")) == {}
+
+
+@pytest.mark.parametrize("duration", [0.2, 3.0])
+def test_a_fixed_base_is_not_measured_for_isolation_because_it_is_fixed_however_long_the_run(duration):
+    # The isolation ratio compares the platform's motion with the base's; on a fixed base there is none,
+    # so the reason is that, not the run's length (a short run used to say "too short", a long one
+    # "the pedestal held still").
+    from gyromj.statistics import StabilisationFigures
+    from gyromj.study import run
+
+    summary = run(scenario("sim.progress=false", name="release"), duration=duration).summary
+    figures = summary.part(StabilisationFigures)
+    assert figures.isolation_db is None
+    assert figures.isolation_reason == "the base is fixed (fixed_base = true): no base motion to isolate from"

@@ -17,13 +17,27 @@ EXIT_INTERRUPTED = 128 + 2  # SIGINT
 EXIT_WRITE_FAILED = 4
 
 
+class ShowDefaults(argparse.RawDescriptionHelpFormatter):
+    """--help gives each option's default where it has one (not for flags, repeatable options, or where
+    the help already says it)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        shown = default not in (None, False, argparse.SUPPRESS) and not isinstance(default, list)
+        if shown and "default" not in text and action.option_strings and action.nargs != 0:
+            text += " (default: %(default)s)"
+        return text
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with bad options reported as one line (the rule of every gyromj error), exit 2, and
-    docstring markup (``code``, :mod:`name`) shown as plain text in --help."""
+    """argparse with bad options reported as one line (the rule of every gyromj error), exit 2,
+    docstring markup (``code``, :mod:`name`) shown as plain text in --help, and the defaults shown."""
 
     def __init__(self, *args, **kwargs):
         if kwargs.get("description"):
             kwargs["description"] = plain(kwargs["description"])
+        kwargs.setdefault("formatter_class", ShowDefaults)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):

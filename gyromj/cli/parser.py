@@ -18,6 +18,7 @@ from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, E
 
 def make_parser() -> argparse.ArgumentParser:
     from gyromj.names import DEFAULT_SCENARIO
+    from gyromj.outputs import FORCE_INTO_FOLDER
 
     parser = Parser(
         prog="gyromj",
@@ -101,7 +102,8 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="run a scenario over a parameter grid and seeds, in parallel; a results table")
     scenario_args(p)
-    p.add_argument("--grid", action="append", metavar="KEY=V1,V2,...", help="values of one key (repeatable)")
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
+                   help="values of one key (repeatable)")  # fmt: skip
     p.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per grid point: seed .. seed+N-1")
     p.add_argument("--out", required=True, metavar="DIR", help="folder of the results table and run records")
     p.add_argument("--logs", action="store_true", help="also write each run's MCAP log under DIR/logs/")
@@ -148,7 +150,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="PNG figures of an MCAP log")
     p.add_argument("log", metavar="FILE.mcap")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
-    p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
+    p.add_argument("--force", action="store_true", help=FORCE_INTO_FOLDER)
     p.set_defaults(func=inspection.cmd_plot)
 
     p = sub.add_parser("export-mjcf", help="write the resolved scene (numbers, operating point) as one MJCF file")

@@ -70,7 +70,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     grid = parse_grid(args.grid or [])
     if not grid:
-        raise ValueError("gyromj sweep needs at least one --grid key=v1,v2,...")
+        raise ValueError("--grid: at least one KEY=V1,V2,... is needed")
     overrides = scenario_overrides(args)
     runs = plan(args.scenario, grid, args.seeds, overrides)
     out = check_sweep_folder(Path(args.out), runs)
@@ -90,9 +90,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _study_arguments(name: str, study, argv: list[str]) -> argparse.Namespace:
     """A study's own arguments (its ``add_arguments``, its docstring as the --help), parsed as gyromj's."""
-    parser = Parser(
-        prog=f"gyromj {name}", description=study.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = Parser(prog=f"gyromj {name}", description=study.__doc__)  # (its formatter shows the defaults)
     study.add_arguments(parser)
     return parser.parse_args(argv)
 
