@@ -181,6 +181,24 @@ class Progress:
             print(file=sys.stderr, flush=True)  # leave the last progress line, end it
 
 
+class Pacer:
+    """Holds a run to ``rate`` simulated seconds per wall-clock second (1: real time), sleeping before a
+    control period that would run ahead: what a live viewer needs to show the motion as it happens."""
+
+    def __init__(self, rate: float):
+        self.rate = rate
+        self.start_wall = time.perf_counter()
+        self.start_sim = 0.0
+
+    def start(self, scene: Scene, data: mujoco.MjData) -> None:
+        self.start_wall, self.start_sim = time.perf_counter(), data.time
+
+    def before_step(self, data: mujoco.MjData) -> None:
+        ahead = (data.time - self.start_sim) / self.rate - (time.perf_counter() - self.start_wall)
+        if ahead > 1e-3:  # (sleeps shorter than a millisecond overshoot by more than they wait)
+            time.sleep(ahead)
+
+
 class CallableController:
     """A plain function ``controller(model, data)`` as a component: sets ``d.ctrl`` each period, and
     joins its ``summary()`` to the run's when it has one."""

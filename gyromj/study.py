@@ -248,6 +248,7 @@ def run_scenario(
     log: LogOptions | None = None,
     record_pedestal: Path | None = None,
     force: bool = False,
+    pace: float | None = None,
     scene: Scene | None = None,
     controller: object | None = None,
     observers: Sequence[object] = (),
@@ -264,7 +265,9 @@ def run_scenario(
     baseline) in worker processes; log: a gyromj.mcaplog.LogOptions for the primary's log (the
     companions log beside it if it asks, LogOptions.companions), None: no logs; record_pedestal: also
     record the pedestal's motion to this .npz file; force: replace an existing record_pedestal file (once
-    the run completes; each log says its own, LogOptions.force); scene: the scenario's scene, if already built;
+    the run completes; each log says its own, LogOptions.force); pace: hold the primary run to that many
+    simulated seconds per wall-clock second (1: real time; None: as fast as it goes); scene: the scenario's
+    scene, if already built;
     controller, observers: the primary run's (see gyromj.assembly.assemble); duration: run that long [s]
     (the companions too) instead of scenario.duration, the scenes being the scenario's as given; stop():
     polled once per control period, True ends every run early with its log closed; announce(text):
@@ -323,6 +326,10 @@ def run_scenario(
                 recorder = PedestalRecorder(scene, Path(record_pedestal))
                 parts.append(recorder)
             parts += observers
+            if pace is not None:
+                from gyromj.components import Pacer
+
+                parts.append(Pacer(pace))
             data = scene.make_data()
             length = s.duration if duration is None else duration
             with interruptible():  # the controller's design: the contexts above close what is open

@@ -137,3 +137,26 @@ def test_the_console_names_the_control_that_acted(capsys):
         assert main(["run", "release", "--duration", "0.05", "--no-log", "--set", f"control.mode={mode}"]) == 0
         out = capsys.readouterr().out
         assert said in out and unsaid not in out, out
+
+
+def test_a_paced_run_keeps_to_its_rate_of_simulated_time(tmp_path):
+    # --rate R: R simulated seconds per wall-clock second at most (a live viewer's real time at 1). The pacer
+    # waits before each control period, so the loop cannot end before (duration - one period) / R, less a
+    # millisecond between the pacer's clock and the summary's. A lower bound only: how far above it the run
+    # ends depends on the machine.
+    period = 1e-3  # the bundled scenarios' control period [s]
+    for rate, duration in ((1.0, 0.4), (0.5, 0.2)):
+        out = tmp_path / f"paced-{rate}.json"
+        argv = ["run", "bump", "--duration", str(duration), "--no-log", "--rate", str(rate), "--summary-json", str(out)]
+        assert main(argv) == 0
+        assert json.loads(out.read_text())["wall_time_s"] >= (duration - period) / rate - 1e-3
+    assert main(["run", "bump", "--duration", "0.01", "--no-log", "--rate", "-1"]) == 2
+    import socket  # --live is paced in real time unless told otherwise
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "live.json"
+    argv = ["run", "bump", "--duration", "0.3", "--live", "--live-port", str(port), "--out", str(tmp_path / "l.mcap")]
+    assert main([*argv, "--summary-json", str(out)]) == 0
+    assert json.loads(out.read_text())["wall_time_s"] >= 0.3 - period - 1e-3

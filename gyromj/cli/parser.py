@@ -51,7 +51,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--companion-logs", action="store_true",
                    help="also log each companion run (control-off, extra seeds) beside the run's log; their "
                         "figures are in the summary without")  # fmt: skip
-    p.add_argument("--live", action="store_true", help="also serve the channels to Foxglove over WebSocket")
+    p.add_argument(
+        "--live",
+        action="store_true",
+        help="also serve the channels to Foxglove over WebSocket, in real time (see --rate)",
+    )
+    p.add_argument("--rate", type=float, metavar="X",
+                   help="simulated seconds per wall-clock second (default: 1 with --live, as fast as it goes "
+                        "without); 0: as fast as it goes")  # fmt: skip
     p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
                    help="port of --live, on 127.0.0.1 only (1024-65535, default 8765)")  # fmt: skip
     p.add_argument(

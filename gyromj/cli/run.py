@@ -63,6 +63,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.record_pedestal is not None:
         record_path = output_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
     _check_port(args.live_port, busy=args.live)
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate >= 0):
+        raise ValueError(f"--rate must be a number of simulated seconds per second >= 0, got {args.rate:g}")
+    pace = (1.0 if args.live else None) if args.rate is None else (args.rate or None)  # 0: unpaced
     if args.magnify is not None and not (math.isfinite(args.magnify) and 1.0 <= args.magnify <= 1e4):
         raise ValueError(f"--magnify must be a number from 1 to 10000, got {args.magnify:g}")
     log = None
@@ -91,7 +94,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     with StopSignal() as stop:
         try:
-            options = {"log": log, "record_pedestal": record_path, "force": args.force, "announce": announce}
+            options = {"log": log, "record_pedestal": record_path, "force": args.force, "announce": announce,
+                       "pace": pace}  # fmt: skip
             result = run_scenario(s, stop=stop, **options)
         except Interrupted as exc:
             print(f"gyromj run: {exc} (by {signal.Signals(stop.received).name})", file=sys.stderr)
