@@ -132,7 +132,8 @@ def test_a_run_calls_the_code_warm_up_loaded_and_no_other(tmp_path):
     subprocess.run([sys.executable, "-c", code, str(out)], check=True, cwd=tmp_path, capture_output=True)
     signatures = json.loads(out.read_text())
     # (the transforms' kernel is loaded with the log's module: these runs write no log)
-    expected = {"ideal_inputs", "command", "road_followers", "running_peaks", "fatal_warning_since", "timed_row"}
+    expected = {"ideal_inputs_packed", "command_packed", "road_followers", "running_peaks", "fatal_warning_since",
+                "timed_row"}  # fmt: skip
     assert expected | {"stabilisation_row"} <= set(signatures) and set(signatures.values()) == {1}, signatures
 
 

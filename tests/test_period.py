@@ -128,9 +128,15 @@ def test_a_whole_period_compiled_is_its_interpreted_self_on_random_inputs(near_l
             ideal_inputs(sd, noise, run, f, reference, layout, design, w)
             command(qfrc, ctrl, reference, 0.7, layout, design, w)
             outputs.append((w, f, ctrl))
-        (w1, f1, c1), (w2, f2, c2) = outputs
-        for a, b in zip((*w1, *f1, c1), (*w2, *f2, c2)):
-            assert close(a, b)
+        # and as a run calls them: the compiled entry points on the packed records (period.pack)
+        packed = (period.pack(layout), period.pack(design), period.pack(_copy_work(work)))
+        w, f, ctrl = period.unpacked(packed[2], period.Work), period.Frame(*(a.copy() for a in ff)), np.zeros(9)
+        period.ideal_inputs_packed(sd, noise, run, f, reference, *packed)
+        period.command_packed(qfrc, ctrl, reference, 0.7, *packed)
+        outputs.append((w, f, ctrl))
+        (w1, f1, c1), (w2, f2, c2), (w3, f3, c3) = outputs
+        for a, b, c in zip((*w1, *f1, c1), (*w2, *f2, c2), (*w3, *f3, c3)):
+            assert close(a, b) and close(c, b)
 
 
 # ---- each step against its law ----------------------------------------------------------------------

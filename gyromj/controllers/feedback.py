@@ -217,7 +217,10 @@ class PlatformController:
         self.ff_data = mujoco.MjData(self.ff_model)
         self.layout = period_layout(scene.model, self.ff_model, s.platform.mount)
         self.design = period_design(scene, believed, self.gains)
-        self.work = period.new_work()
+        # What a run hands the compiled entry points: the three packed (period.pack); self.work views the
+        # packed Work, so that the kernels' writes are its values.
+        self.packed = (period.pack(self.layout), period.pack(self.design), period.pack(period.new_work()))
+        self.work = period.unpacked(self.packed[2], period.Work)
         # What this period decided, emitted to the loggers and the statistics (gyromj.components): the
         # period's reference and its work's torques, rewritten in place each period.
         self.record = ControlRecord(feedforward=self.work.u_p, correction=self.work.u_k)
@@ -256,10 +259,10 @@ class PlatformController:
         self.run_frame, self.ff_frame = period.frame(d), period.frame(self.ff_data)
         self.d_ctrl = d.ctrl
         self.qfrc_inverse = self.ff_data.qfrc_inverse
-        lay, des, work, ref = self.layout, self.design, self.work, self.reference_now
-        self._ideal_inputs = bind(period.ideal_inputs, self.sd, self.noise_block[0], self.run_frame, self.ff_frame,
-                                  ref, lay, des, work)  # fmt: skip
-        self._command = bind(period.command, self.qfrc_inverse, self.d_ctrl, ref, 0.0, lay, des, work)
+        ref, packed = self.reference_now, self.packed
+        self._ideal_inputs = bind(period.ideal_inputs_packed, self.sd, self.noise_block[0], self.run_frame,
+                                  self.ff_frame, ref, *packed)  # fmt: skip
+        self._command = bind(period.command_packed, self.qfrc_inverse, self.d_ctrl, ref, 0.0, *packed)
 
     # ---------------------------------------------------------------------------------------------
 
@@ -385,15 +388,14 @@ class PlatformController:
             self._bind(d)
         reference = self.reference(d.time)
         if self.sensors is None:  # the ideal sensors: the state and the inverse's input in one call
-            self._ideal_inputs(self.sd, self._noise(), self.run_frame, self.ff_frame, reference, self.layout,
-                               self.design, self.work)  # fmt: skip
+            self._ideal_inputs(self.sd, self._noise(), self.run_frame, self.ff_frame, reference, *self.packed)
             if self.design.feedforward:
                 self._inverse()
         else:
             period.copy(self.measured_state(d), self.work.x)
             if self.design.feedforward:
                 self.feedforward(d, reference)
-        self._command(self.qfrc_inverse, self.d_ctrl, reference, d.time, self.layout, self.design, self.work)
+        self._command(self.qfrc_inverse, self.d_ctrl, reference, d.time, *self.packed)
         if self.filter is not None:
             self.last_correction = self.work.u_k.copy()  # the filter's model input of the next period
         if self.cone is not None:  # (at rest the record's reference stays the zeros it was made with)

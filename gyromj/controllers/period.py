@@ -129,6 +129,23 @@ def new_work() -> Work:
     return w
 
 
+def pack(values: tuple) -> np.ndarray:
+    """A Layout, Design or Work as a one-element record array with the same fields, which the run hands the
+    compiled entry points (:func:`ideal_inputs_packed`, :func:`command_packed`): a call unboxes it as one
+    pointer where a named tuple is unboxed field by field (Layout, Design and Work: 0.24 against 1.17 us a
+    call, measured; as a record *scalar*, 8.8 us). :func:`unpacked` gives the tuple of its fields' views."""
+    fields = [(name, np.asarray(v).dtype, np.shape(v)) for name, v in zip(values._fields, values)]
+    packed = np.zeros(1, dtype=np.dtype(fields, align=True)).view(np.recarray)  # (fields by name in Python too)
+    for name, v in zip(values._fields, values):
+        packed[name][0] = v
+    return packed
+
+
+def unpacked(packed: np.ndarray, kind: type) -> tuple:
+    """The named tuple (kind) of a packed record's fields: views, so that writing one writes the record."""
+    return kind(*(packed[name][0] for name in kind._fields))
+
+
 # ---------------------------------------------------------------------------------------------------
 # Kinematics
 
@@ -306,6 +323,15 @@ def ideal_inputs(
         feedforward_inputs(sd, run, ff, reference, layout, design, work)
 
 
+@njit
+def ideal_inputs_packed(
+    sd: np.ndarray, noise: np.ndarray, run: Frame, ff: Frame, reference: np.ndarray, layout: np.ndarray,
+    design: np.ndarray, work: np.ndarray,
+) -> None:  # fmt: skip
+    """:func:`ideal_inputs`, given Layout, Design and Work packed (:func:`pack`): the run's entry point."""
+    ideal_inputs(sd, noise, run, ff, reference, layout[0], design[0], work[0])
+
+
 # ---------------------------------------------------------------------------------------------------
 # The command: u = u_p + u_k, and the period's figures
 
@@ -376,6 +402,15 @@ def command(
     account(t, layout, design, work)
 
 
+@njit
+def command_packed(
+    qfrc_inverse: np.ndarray, ctrl: np.ndarray, reference: np.ndarray, t: float, layout: np.ndarray,
+    design: np.ndarray, work: np.ndarray,
+) -> None:  # fmt: skip
+    """:func:`command`, given Layout, Design and Work packed (:func:`pack`): the run's entry point."""
+    command(qfrc_inverse, ctrl, reference, t, layout[0], design[0], work[0])
+
+
 # ---------------------------------------------------------------------------------------------------
 # Arguments of a run's types, for gyromj.compiled.warm_up
 
@@ -396,13 +431,13 @@ def example(model_size: int = 20) -> tuple[Layout, Design, Work, Frame, np.ndarr
 def _ideal_inputs_args() -> tuple:
     layout, design, work, run, sd = example()
     ff = Frame(*(a.copy() for a in run))
-    return sd, np.zeros(14), run, ff, np.zeros((3, 3)), layout, design, work
+    return sd, np.zeros(14), run, ff, np.zeros((3, 3)), pack(layout), pack(design), pack(work)
 
 
 def _command_args() -> tuple:
     layout, design, work, run, sd = example()
-    return np.zeros(20), np.zeros(7), np.zeros((3, 3)), 0.0, layout, design, work
+    return np.zeros(20), np.zeros(7), np.zeros((3, 3)), 0.0, pack(layout), pack(design), pack(work)
 
 
-warm_up_with(_ideal_inputs_args)(ideal_inputs)
-warm_up_with(_command_args)(command)
+warm_up_with(_ideal_inputs_args)(ideal_inputs_packed)
+warm_up_with(_command_args)(command_packed)
