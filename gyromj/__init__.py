@@ -61,7 +61,7 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:  # the API, though its names are imported on first use
-    return sorted({*globals(), *__all__})
+    return sorted({*__all__, "__version__"})
 
 
 def linearize(scene, **options):

@@ -281,6 +281,9 @@ def study(ladder: Sequence[float], workers: int = 2) -> dict:
         jobs += [("gyro", h, 1), ("gyro", h, 2), ("heave", h, None), ("energy", h, None)]
     for h in (*ladder, reference):
         jobs += [("headline", h, key) for key in HEADLINE_RUNS]
+    from gyromj.study import load_kernels
+
+    load_kernels()  # here, once, before the workers: they load them from the cache
     with LocalExecutor(workers) as pool:  # supervised: its workers die with this process
         results = dict(zip(jobs, pool.map(_job, jobs)))
     reference_figures = {}

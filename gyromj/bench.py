@@ -155,7 +155,7 @@ def user_run(scenario: str, duration: float, overrides: list[str], folder: Path)
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     start = time.perf_counter()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
-                   preexec_fn=bound_to_parent)  # fmt: skip
+                   preexec_fn=bound_to_parent())  # fmt: skip
     return time.perf_counter() - start
 
 
@@ -207,7 +207,8 @@ def peak_memory_mb(scenario: str, duration: float) -> float:
         command = [sys.executable, "-m", "gyromj", "run", scenario, "--duration", repr(duration),
                    "--out", str(Path(tmp) / "r.mcap"), "--set", "sim.progress=false", "--set", "study.seeds=1",
                    "--set", "study.control_off_baseline=false"]  # fmt: skip
-        child = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, cwd=tmp, preexec_fn=bound_to_parent)
+        bound = bound_to_parent()
+        child = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, cwd=tmp, preexec_fn=bound)
         _, status, usage = os.wait4(child.pid, 0)  # this child's own resource use, not every child's so far
         child.returncode = os.waitstatus_to_exitcode(status)
         if child.returncode:

@@ -78,6 +78,7 @@ def _kill_quietly(workers: list) -> None:
     a child killed with its worker while it still read its start-up data (a log writer being spawned)
     would otherwise print the truncated pickle's traceback. The children would die with their worker
     anyway (gyromj.supervise); this only orders the deaths."""
+    workers = [p for p in workers if p.exitcode is None]  # (a reaped worker's pid may be another's by now)
     frozen = []
     for process in workers:
         with contextlib.suppress(OSError, TypeError):

@@ -44,7 +44,16 @@ from gyromj.controllers.record import ControlRecord
 from gyromj.errors import PhysicsError
 from gyromj.foxscene import DEFAULT_MAGNIFICATION, TransformTree, magnified_scene_update, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
-from gyromj.outputs import Claim, LogPathError, OutputWriteError, check_output_path, git_commit, partial_path, publish
+from gyromj.outputs import (
+    Claim,
+    LogPathError,
+    OutputWriteError,
+    check_output_path,
+    git_commit,
+    landing,
+    partial_path,
+    publish,
+)
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
 from gyromj.signals import TOPICS, Signals
 from gyromj.summary import LogRecord, RunSummary
@@ -426,7 +435,7 @@ class McapLog:
     def destination(self, state: str) -> Path:
         """Where the closed log will be: FILE, unless the run did not complete and FILE holds an older
         log, which only a complete run replaces (the closed new one then stays FILE.partial)."""
-        return self.path if state == "complete" or not self.path.exists() else self.writing
+        return landing(self.path, complete=state == "complete")  # (FILE.partial is self.writing)
 
 
 __all__ = ["McapLog", "LogOptions", "LogPathError", "EPOCH_NS", "sim_ns"]

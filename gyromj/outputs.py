@@ -48,6 +48,11 @@ class Appeared(LogPathError):
     """The destination appeared while the command ran: the new output was kept under its temporary name."""
 
 
+class KeptAside(OutputWriteError):
+    """A folder output failed part-way into an existing folder: the files not yet moved are kept in the
+    temporary folder the message names."""
+
+
 def _check_parent(path: Path, flag: str) -> None:
     parent = _parent(path)
     if not parent.exists():
@@ -136,10 +141,14 @@ def landing(path: Path, complete: bool) -> Path:
 
 
 def _sync(path: Path) -> None:
-    """Flush a file (or a folder's entries) to disk, so that a rename never publishes an empty file."""
+    """Flush a file (or a folder's entries) to disk, so that a rename never publishes an empty file. A
+    folder that cannot be flushed (some file systems refuse fsync on a folder) is left to the system."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
+    except OSError:
+        if not path.is_dir():
+            raise
     finally:
         os.close(fd)
 
@@ -189,10 +198,18 @@ def write_file(path: Path, write: Callable[[Path], object], force: bool = False,
     """Write one output by the rule: write(temporary) fills a temporary file beside it, which is then
     published at :func:`landing` (path, or path.partial for an incomplete output over an existing file).
     Returns where it landed."""
-    target = landing(path, complete)
-    with replacing(target, force) as temporary:
-        write(temporary)
-    return target
+    path = Path(path)
+    if complete:
+        with replacing(path, force) as temporary:
+            write(temporary)
+        return path
+    try:  # an incomplete output never replaces a file, even one that appears meanwhile (no force here)
+        with replacing(path, force=False) as temporary:
+            write(temporary)
+        return path
+    except Appeared:  # FILE exists: it lands beside it (its temporary was kept for this)
+        os.replace(temporary, partial_path(path))
+        return partial_path(path)
 
 
 def write_text(path: Path, text: str, force: bool = False, complete: bool = True) -> Path:
@@ -201,14 +218,26 @@ def write_text(path: Path, text: str, force: bool = False, complete: bool = True
 
 def _move_into(new: Path, folder: Path) -> None:
     """Move every file of the folder new into folder (sub-folders made as needed), each replacing only the
-    file of its own name; every other file in folder is left as it is."""
-    for source in sorted(p for p in new.rglob("*") if not p.is_dir()):
+    file of its own name; every other file in folder is left as it is. Every target is checked before the
+    first move; a move that fails leaves the files not yet moved in new (KeptAside says so)."""
+    sources = sorted(p for p in new.rglob("*") if not p.is_dir())
+    for source in sources:
         target = folder / source.relative_to(new)
-        target.parent.mkdir(parents=True, exist_ok=True)
         if target.is_dir():
             raise OutputWriteError(f"{target}: is a folder where this command writes a file; move it away")
-        _sync(source)
-        os.replace(source, target)
+        for above in target.relative_to(folder).parents:
+            if (folder / above).exists() and not (folder / above).is_dir():
+                raise OutputWriteError(f"{folder / above}: is a file where this command writes a folder; move it away")
+    for source in sources:
+        target = folder / source.relative_to(new)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            _sync(source)
+            os.replace(source, target)
+        except OSError as exc:
+            raise KeptAside(
+                f"{target}: could not be written ({exc.strerror or exc}); the files not yet moved are kept in {new}"
+            ) from None
     for sub in sorted((p for p in new.rglob("*") if p.is_dir()), reverse=True):
         _sync(folder / sub.relative_to(new))
     _sync(folder)
@@ -236,9 +265,9 @@ def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
             os.rename(temporary, path)
             _sync(_parent(path))
     except BaseException as exc:
-        if not isinstance(exc, Appeared):
+        if not isinstance(exc, Appeared | KeptAside):  # (those keep it, and say where)
             shutil.rmtree(temporary, ignore_errors=True)
-        if isinstance(exc, OSError) and not isinstance(exc, LogPathError):
+        if isinstance(exc, OSError) and not isinstance(exc, LogPathError | OutputWriteError):
             raise OutputWriteError(f"{path}: could not be written ({exc.strerror or exc})") from None
         raise
 

@@ -243,7 +243,7 @@ def _run(cmd: list[str], log: Path) -> tuple[int, float]:
         # cwd: the output folder, so that `-m` imports the installed package (not a source tree in the cwd)
         # bound_to_parent: a SIGKILL of reproduce takes the command it runs with it
         rc = subprocess.run(gyromj, stdout=f, stderr=subprocess.STDOUT, cwd=log.parent,
-                            preexec_fn=bound_to_parent).returncode  # fmt: skip
+                            preexec_fn=bound_to_parent()).returncode  # fmt: skip
     return rc, time.perf_counter() - start
 
 

@@ -285,7 +285,7 @@ def run_scenario(
     from gyromj.mcaplog import McapLog
     from gyromj.model import build
     from gyromj.simulate import RunResult, loop
-    from gyromj.supervise import interruptible
+    from gyromj.supervise import StopAtStartUp, interruptible
 
     s = scenario
     companion_paths_by_label = companion_logs(s, log) if companions else {}
@@ -349,9 +349,22 @@ def run_scenario(
         raise
     except BaseException as exc:
         # a stop during start-up writes nothing, not even what a companion began before it was ended
-        _remove_unstarted(companion_paths, existing, even_with_data=isinstance(exc, Interrupted))
+        stopped = isinstance(exc, Interrupted | StopAtStartUp)
+        _remove_unstarted(companion_paths, existing, even_with_data=stopped)
+        if isinstance(exc, StopAtStartUp):
+            raise Interrupted("interrupted during start-up, before the run began: nothing was written") from None
         raise
     return RunResult(summary=summary, scene=scene, data=data, pedestal_record=pedestal_written)
+
+
+def load_kernels() -> None:
+    """Load every per-period kernel in this process (on a machine's first run: compile them, saying so once)
+    before local worker processes start, which then load them from numba's cache, silently, rather than
+    each compiling them at once (gyromj.compiled: a worker does not announce it)."""
+    from gyromj import compiled, components, foxscene, road, simulate, statistics  # noqa: F401 (each registers)
+    from gyromj.controllers import period  # noqa: F401
+
+    compiled.warm_up()
 
 
 def run(

@@ -18,6 +18,7 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Callable
 
 WATCHDOG_S = 0.5
 PR_SET_PDEATHSIG = 1
@@ -28,16 +29,25 @@ STOP = None
 _INTERRUPTIBLE = False
 
 
+def _pdeathsig():
+    """A function that asks the kernel to SIGKILL the calling process when its parent dies (Linux's prctl,
+    resolved here), or None where there is none (the watchdog of die_with_parent then does it)."""
+    try:
+        import ctypes
+
+        prctl = ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    return lambda: prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
 def die_with_parent(parent: int | None = None) -> None:
     """End this process when its parent dies (call first thing in a child process). parent: the pid
     the parent had when it started this process (so that a parent already gone is noticed)."""
     parent = os.getppid() if parent is None else parent
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):
-        pass  # not Linux: the watchdog below does it
+    bind = _pdeathsig()
+    if bind is not None:
+        bind()
     if os.getppid() != parent:  # the parent died before the request took effect
         os._exit(1)
 
@@ -50,19 +60,20 @@ def die_with_parent(parent: int | None = None) -> None:
     threading.Thread(target=watch, name="gyromj-parent-watchdog", daemon=True).start()
 
 
-def bound_to_parent() -> None:
-    """``preexec_fn`` of a command gyromj runs (subprocess): the kernel kills it when gyromj dies (Linux;
-    the command's own children are bound to it in turn). A thread cannot be started there, so this is
-    the PR_SET_PDEATHSIG half of :func:`die_with_parent`."""
-    parent = os.getppid()
-    try:
-        import ctypes
+def bound_to_parent() -> Callable[[], None]:
+    """The ``preexec_fn`` of a command gyromj runs (subprocess): the kernel kills it when gyromj dies (Linux;
+    the command's own children are bound to it in turn). Resolved here, in the parent, with the parent's
+    pid: between fork and exec (where a thread cannot be started, nor a library safely loaded) it only
+    makes the request and checks that the parent is still there."""
+    bind, parent = _pdeathsig(), os.getpid()
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):
-        pass
-    if os.getppid() != parent:
-        os._exit(1)
+    def preexec() -> None:
+        if bind is not None:
+            bind()
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return preexec
 
 
 def ignore_interrupts() -> None:
@@ -101,6 +112,12 @@ def interrupts_held():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+class StopAtStartUp(KeyboardInterrupt):
+    """What the command line's signal handler raises inside an :func:`interruptible` stretch: an interrupt
+    (a BaseException), so that no ``except Exception`` on its way takes it for a failure of what it cut
+    short; gyromj.study.run_scenario turns it into gyromj.errors.Interrupted once it has cleaned up."""
 
 
 @contextlib.contextmanager

@@ -215,6 +215,12 @@ def sweep(
     """Run what is not done yet; returns counts {"ran", "skipped", "failed", "interrupted"}.
 
     stop(): polled while runs are pending; True cancels the rest (their records are not written)."""
+    from gyromj.executor import LocalExecutor
+
+    if isinstance(executor, LocalExecutor):
+        from gyromj.study import load_kernels
+
+        load_kernels()  # here, once, before the workers: they load them from the cache
     (out / "runs").mkdir(parents=True, exist_ok=True)
     manifest = out / MANIFEST
     if not manifest.exists():

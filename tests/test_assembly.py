@@ -404,18 +404,20 @@ def test_sigkill_of_a_study_leaves_no_worker_alive(tmp_path, name):
 def test_a_worker_ended_while_it_starts_a_child_leaves_no_traceback(tmp_path):
     # A companion run cancelled at Ctrl-C may be starting its log writer: the writer, still reading its
     # start-up data (the compiled model) when its worker dies, printed the truncated pickle's traceback.
-    # Here the worker's child reads 300 MB (about a second), and the worker is ended meanwhile.
+    # Here the worker's child has 300 MB to read (about a second), and the worker is ended as soon as that
+    # child exists (it then reads until its worker's end, or starts to after it).
     marker = tmp_path / "spawning"
     code = (
         "import sys, time\n"
         "from pathlib import Path\n"
-        "from gyromj.executor import LocalExecutor\n"
+        "from gyromj.executor import LocalExecutor, _children\n"
         "from helpers import spawn_a_slow_child\n"
         "pool = LocalExecutor(1)\n"
         f"pool.submit(spawn_a_slow_child, {str(marker)!r}, 300_000_000)\n"
-        f"while not Path({str(marker)!r}).exists():\n"
-        "    time.sleep(0.01)\n"
-        "time.sleep(0.6)\n"  # (measured: the child reads from about 0.4 s to past 0.8 s)
+        "deadline = time.monotonic() + 60\n"
+        "while not any(_children(pid) for pid in list(pool.pool._processes)) and time.monotonic() < deadline:\n"
+        "    time.sleep(0.005)\n"
+        "assert time.monotonic() < deadline, 'the worker never started its child'\n"
         "pool.close(cancel=True)\n"
         "time.sleep(1.0)\n"  # what a dying child would print arrives meanwhile
     )
@@ -513,3 +515,24 @@ def test_a_companion_logs_only_when_asked(tmp_path):
         if asked:
             assert scan(companion).closed
         assert scan(out).closed
+
+
+def test_ctrl_c_inside_a_start_up_step_that_catches_every_exception_is_still_an_interruption(monkeypatch, capsys):
+    # The handler raises where the signal lands: here inside the pedestal recording's load, whose
+    # `except Exception` turns numpy's errors into "not a pedestal recording". Ctrl-C there must stay an
+    # interruption (exit 130, one line), not become bad input (exit 2).
+    import numpy as np
+
+    from gyromj import excitation
+
+    def load_and_ctrl_c(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # delivered at the next bytecode, inside the try
+        return real_load(*args, **kwargs)
+
+    real_load = np.load
+    monkeypatch.setattr(excitation.np, "load", load_and_ctrl_c)
+    code = main(["run", "pedestal-excitation", "--duration", "0.05", "--no-log"])
+    err = capsys.readouterr().err
+    assert code == 130, err
+    assert err.strip().splitlines()[-1].startswith("gyromj run: interrupted during start-up"), err
+    assert "recording" not in err

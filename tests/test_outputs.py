@@ -114,9 +114,20 @@ def test_a_folder_output_with_force_keeps_every_file_it_did_not_write(tmp_path, 
     assert main(["plot", str(log), "--out", str(folder), "--force"]) == 0
     assert main(["linearize", "--bode", str(folder), "--force"]) == 0
     assert (folder / "notes.txt").read_text() == "the user's notes" and scan(log).closed
-    written = {p.name for p in folder.iterdir()} - {"notes.txt", "run.mcap"}
-    assert any(name.endswith(".png") for name in written), written  # the outputs did land there
+    written = sorted(p for p in folder.iterdir() if p.suffix == ".png")
+    assert written  # the outputs did land there
+    written[0].write_bytes(b"an output of an earlier run")  # a file of an output's name: replaced
+    assert main(["plot", str(log), "--out", str(folder), "--force"]) == 0
+    assert written[0].read_bytes().startswith(b"\x89PNG")
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left behind
+    # a folder where an output goes: refused before any file is moved, in one line; nothing changed
+    before = {p.name: p.read_bytes() for p in written[1:]}
+    written[0].unlink()
+    written[0].mkdir()
+    capsys.readouterr()
+    assert main(["plot", str(log), "--out", str(folder), "--force"]) == EXIT_WRITE_FAILED
+    assert "is a folder where this command writes a file" in one_line(capsys.readouterr().err)
+    assert {p.name: p.read_bytes() for p in written[1:]} == before
 
 
 def test_a_file_that_appears_meanwhile_is_kept_and_so_is_the_new_one_where_the_message_says(tmp_path):

@@ -46,8 +46,11 @@ def test_bad_grid_gets_a_clear_error_naming_it(tmp_path, capsys):
     assert main(["sweep", "rest", "--grid", "vehicle.speed=1,-2", "--out", str(tmp_path / "b")]) == EXIT_BAD_INPUT
     assert "vehicle.speed=-2" in capsys.readouterr().err
     assert main(["sweep", "rest", "--grid", "vehicle.speed", "--out", str(tmp_path / "c")]) == EXIT_BAD_INPUT
-    assert main(["sweep", "rest", "--out", str(tmp_path / "d")]) == EXIT_BAD_INPUT
-    assert not (tmp_path / "a").exists()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as refused:  # --grid is required: argparse's own exit, as for any usage error
+        main(["sweep", "rest", "--out", str(tmp_path / "d")])
+    assert refused.value.code == EXIT_BAD_INPUT and "--grid" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "d").exists()
 
 
 def test_a_failing_run_is_recorded_and_the_others_complete(tmp_path):

@@ -106,13 +106,11 @@ class StopSignal:
         return self
 
     def _handle(self, signum, frame) -> None:
-        from gyromj.supervise import interruptible_now
+        from gyromj.supervise import StopAtStartUp, interruptible_now
 
         first, self.received = self.received is None, signum
         if first and interruptible_now():  # a start-up stretch that ends at once (gyromj.supervise.interruptible)
-            from gyromj.errors import Interrupted
-
-            raise Interrupted("interrupted during start-up, before the run began: nothing was written")
+            raise StopAtStartUp
 
     def __call__(self) -> bool:
         return self.received is not None

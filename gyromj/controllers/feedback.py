@@ -215,12 +215,16 @@ class PlatformController:
 
         self.ff_model = feedforward_model(believed, free_base=self.state_source != "ideal")
         self.ff_data = mujoco.MjData(self.ff_model)
-        self.layout = period_layout(scene.model, self.ff_model, s.platform.mount)
-        self.design = period_design(scene, believed, self.gains)
-        # What a run hands the compiled entry points: the three packed (period.pack); self.work views the
-        # packed Work, so that the kernels' writes are its values.
-        self.packed = (period.pack(self.layout), period.pack(self.design), period.pack(period.new_work()))
-        self.work = period.unpacked(self.packed[2], period.Work)
+        # The period's data, packed once (period.pack: what the compiled entry points are handed); the named
+        # tuples the rest of the controller reads are views of the same records (period.unpacked), so that
+        # there is one copy of each array and the kernels' writes to Work are its values.
+        layout = period_layout(scene.model, self.ff_model, s.platform.mount)
+        self.packed = (period.pack(layout), period.pack(period_design(scene, believed, self.gains)),
+                       period.pack(period.new_work()))  # fmt: skip
+        self.layout, self.design, self.work = (
+            period.unpacked(packed, kind)
+            for packed, kind in zip(self.packed, (period.Layout, period.Design, period.Work))
+        )
         # What this period decided, emitted to the loggers and the statistics (gyromj.components): the
         # period's reference and its work's torques, rewritten in place each period.
         self.record = ControlRecord(feedforward=self.work.u_p, correction=self.work.u_k)

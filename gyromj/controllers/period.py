@@ -142,7 +142,8 @@ def pack(values: tuple) -> np.ndarray:
 
 
 def unpacked(packed: np.ndarray, kind: type) -> tuple:
-    """The named tuple (kind) of a packed record's fields: views, so that writing one writes the record."""
+    """The named tuple (kind) of a packed record's fields: its arrays are views (writing one writes the
+    record); a scalar field is a copy (Layout's and Design's are constants of the run)."""
     return kind(*(packed[name][0] for name in kind._fields))
 
 
