@@ -20,7 +20,8 @@ def summary_lines(summary: RunSummary) -> list[str]:
     lines = [
         f"scenario {summary.scenario} (seed {summary.seed})",
         f"  simulated {summary.sim_time_s:.3f} s in {summary.wall_time_s:.2f} s of wall time "
-        f"({summary.realtime_factor:.2f}x real time, {summary.physics_steps} steps)",
+        f"({summary.realtime_factor:.2f}x real time, {summary.physics_steps} steps)"
+        + ("; INTERRUPTED: every figure below is of this part of the run" if summary.interrupted else ""),
     ]
     peaks = summary.part(PeakFigures)
     if peaks is not None:

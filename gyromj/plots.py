@@ -141,14 +141,14 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
                 _trace(ax[row, col], launcher["t"], values, lw=0.6)
                 key = f"sigma_accel_{body}_{axis}_rad_s2"
                 if summary.get(key) is not None:  # the run's own figure (gyromj.statistics)
-                    label = f"σ = {summary[key]:.3g} rad/s² (filtered, launch window)"
+                    label = f"run's σ = {summary[key]:.3g} rad/s² (body axes, filtered, launch window)"
                 else:
-                    label = f"σ = {np.std(values):.3g} rad/s² (raw, whole log)"
+                    label = f"σ = {np.std(values):.3g} rad/s² (world axes, raw, whole log)"
                 ax[row, col].set_title(f"{body} {axis}: {label}", fontsize=9)
                 ax[row, col].set_ylabel("angular acceleration [rad/s²]")
         for a in ax[1]:
             a.set_xlabel("t [s]")
-        fig.suptitle(f"{title}: launcher inertial angular accelerations (world frame)")
+        fig.suptitle(f"{title}: launcher inertial angular accelerations as logged (world axes)")
         written.append(_save(fig, out_dir / "launcher_accelerations.png"))
 
     fig, ax = plt.subplots(figsize=(6, 6))

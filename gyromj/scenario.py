@@ -92,6 +92,16 @@ class Scenario(Section):
         return self
 
     @model_validator(mode="after")
+    def _weights_are_named_or_a_file(self) -> Scenario:
+        # checked whether or not the mode designs an LQR, so that a misspelt name never passes silently
+        w = self.control.weights
+        if w not in ("initial", "optimized") and not w.endswith(".toml"):
+            raise ValueError(
+                f"control.weights must be initial, optimized or the path of a weights file (.toml), got {w!r}"
+            )
+        return self
+
+    @model_validator(mode="after")
     def _band_is_ordered(self) -> Scenario:
         for key, (low, high) in (("excitation.band", self.excitation.band), ("road.band", self.road.band)):
             if not low < high:

@@ -447,7 +447,8 @@ def test_sigint_mid_run_closes_every_log_and_exits_130(tmp_path):
     _wait_until_logging(proc, out, companion)
     children = _descendants(proc.pid)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    stdout, err = proc.communicate(timeout=60)
+    assert "INTERRUPTED: every figure below is of this part of the run" in stdout  # the summary says so
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     for log in (out, companion):

@@ -91,6 +91,9 @@ def test_bad_control_settings_are_clear_errors(tmp_path, capsys):
     assert "control.mode" in capsys.readouterr().err
     assert main(["run", "bump", "--no-log", "--set", "control.mode=both", "--set", "control.weights=optimized"]) == 2
     assert "no optimized weights for scenario 'bump'" in capsys.readouterr().err
+    # a misspelt name is refused whatever the mode (here none: no LQR would read it)
+    assert main(["run", "rest", "--no-log", "--duration", "0.01", "--set", "control.weights=optimised"]) == 2
+    assert "control.weights must be initial, optimized or the path of a weights file" in capsys.readouterr().err
     broken = tmp_path / "w.toml"
     broken.write_text("q = [1, 2]\nr = [1]\n")
     assert main(["run", "release", "--no-log", "--duration", "0.01", "--set", f"control.weights='{broken}'"]) == 2

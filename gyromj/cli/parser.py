@@ -49,8 +49,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="replace existing outputs (log, --summary-json, --record-pedestal) once complete")  # fmt: skip
     p.add_argument("--no-log", action="store_true", help="write no MCAP log (benchmarks)")
     p.add_argument("--companion-logs", action="store_true",
-                   help="also log each companion run (control-off, extra seeds) beside the run's log; their "
-                        "figures are in the summary without")  # fmt: skip
+                   help="also log each companion run (control-off, extra seeds) beside the run's log (their "
+                        "figures are in the summary with or without it)")  # fmt: skip
     p.add_argument(
         "--live",
         action="store_true",
@@ -114,7 +114,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per grid point: seed .. seed+N-1")
     p.add_argument("--out", required=True, metavar="DIR", help="folder of the results table and run records")
     p.add_argument("--logs", action="store_true", help="also write each run's MCAP log under DIR/logs/")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time of each run [s] (default: the scenario's)"
+    )
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the cores)")
     p.add_argument("--cluster", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=studies.cmd_sweep, seed=None)
@@ -123,7 +125,9 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_args(p, default="release")
     p.add_argument("--amplitudes", default="0.001,0.01,0.05,0.1", metavar="A1,A2", help="initial displacements [rad]")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and MCAP logs")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each run [s]")
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time of each run [s] (default: the scenario's)"
+    )
     p.add_argument("--summary-json", metavar="FILE", help="write the figures to FILE as JSON")
     p.add_argument("--force", action="store_true", help="replace existing outputs (once the new ones are complete)")
     p.set_defaults(func=models.cmd_compare, seed=None)
