@@ -390,6 +390,7 @@ def _start_study(tmp_path: Path, name: str) -> tuple[subprocess.Popen, set[int]]
     raise AssertionError(f"{name} never started a worker")
 
 
+@pytest.mark.slow  # three studies started and killed: about a minute (CI's second step runs it)
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
 @pytest.mark.parametrize("name", sorted(STUDIES))
 def test_sigkill_of_a_study_leaves_no_worker_alive(tmp_path, name):

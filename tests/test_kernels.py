@@ -13,6 +13,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import pytest
 
 from gyromj import compiled
 from gyromj.controllers import period
@@ -166,6 +167,7 @@ def test_no_compiled_kernel_takes_more_than_eight_parameters():
     assert {name: n for name, n in counts.items() if n > 8} == {}
 
 
+@pytest.mark.slow  # compiles every kernel twice from an empty cache: about 20 s (CI's second step runs it)
 def test_a_first_run_says_once_that_it_compiles_though_its_companion_compiles_too(tmp_path):
     # A machine's first run (an empty numba cache): the command says it compiles, once; its companion
     # (control off, a worker process) compiles too, silently.
