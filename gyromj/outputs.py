@@ -199,16 +199,14 @@ def write_file(path: Path, write: Callable[[Path], object], force: bool = False,
     published at :func:`landing` (path, or path.partial for an incomplete output over an existing file).
     Returns where it landed."""
     path = Path(path)
-    if complete:
-        with replacing(path, force) as temporary:
+    try:  # an incomplete output never replaces a file, even one that appears meanwhile: no force for it
+        with replacing(path, force and complete) as temporary:
             write(temporary)
         return path
-    try:  # an incomplete output never replaces a file, even one that appears meanwhile (no force here)
-        with replacing(path, force=False) as temporary:
-            write(temporary)
-        return path
-    except Appeared:  # FILE exists: it lands beside it (its temporary was kept for this)
-        os.replace(temporary, partial_path(path))
+    except Appeared:
+        if complete:
+            raise
+        os.replace(temporary, partial_path(path))  # FILE exists: it lands beside it (its temporary was kept)
         return partial_path(path)
 
 
