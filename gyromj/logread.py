@@ -6,7 +6,6 @@ was never closed (a killed run: no summary, no index) up to its last complete ch
 
 from __future__ import annotations
 
-import contextlib
 import json
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -102,60 +101,103 @@ def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo
     return info
 
 
+def _decoded(record: Any) -> dict[str, Any]:
+    """A metadata record's values as gyromj wrote them (JSON text); a value that is not JSON stays text, and
+    a record that is not a mapping (a crafted file) reads as empty."""
+    if not isinstance(record, dict):
+        return {}
+    out: dict[str, Any] = {}
+    for key, text in record.items():
+        try:
+            out[key] = json.loads(text)
+        except (ValueError, TypeError, RecursionError):
+            out[key] = text
+    return out
+
+
+def _number(value: Any) -> float | None:
+    """A finite or infinite number, or None for anything else (a crafted log's text, a list)."""
+    if isinstance(value, bool):
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
+def _shown(value: Any, limit: int = 240) -> str:
+    """A metadata value as text, cut to a line (a crafted log's may be huge)."""
+    text = value if isinstance(value, str) else repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def describe(info: LogInfo) -> str:
-    """The text of ``gyromj info``."""
+    """The text of ``gyromj info``. A value the log holds in an unexpected form is shown as it is, never
+    raised on: the file may come from another program."""
     run = info.metadata.get(METADATA_RUN, {})
+    run = run if isinstance(run, dict) else {}
+    parameters = _decoded(info.metadata.get(METADATA_PARAMETERS, {}))
+    summary = _decoded(info.metadata.get(METADATA_SUMMARY, {}))
+
+    def got(mapping: dict[str, Any], key: str) -> str:
+        return _shown(mapping[key]) if key in mapping else "?"
+
     lines = [f"file       {info.path}"]
     lines.append("closed     yes" if info.closed else f"closed     NO: {info.stop_reason}")
     if info.first_ns is not None:
-        summary = info.metadata.get(METADATA_SUMMARY, {})
-        simulated = f"; the run simulated {json.loads(summary['sim_time_s']):.3f} s" if "sim_time_s" in summary else ""
+        simulated = _number(summary.get("sim_time_s"))
+        simulated_text = f"; the run simulated {simulated:.3f} s" if simulated is not None else ""
         lines.append(
             f"duration   {info.duration_s:.3f} s of messages (simulated t = {(info.first_ns - EPOCH_NS) / 1e9:.3f} "
-            f"to {(info.last_ns - EPOCH_NS) / 1e9:.3f} s{simulated})"
+            f"to {(info.last_ns - EPOCH_NS) / 1e9:.3f} s{simulated_text})"
         )
-    parameters = info.metadata.get(METADATA_PARAMETERS, {})
-    mode = json.loads(parameters["control.mode"]) if "control.mode" in parameters else "?"
-    line = f"scenario   {run.get('scenario', '?')}, seed {run.get('seed', '?')}, control.mode {mode}"
+    line = f"scenario   {got(run, 'scenario')}, seed {got(run, 'seed')}, control.mode {got(parameters, 'control.mode')}"
     if "control.state_source" in parameters:  # logs made before the realisable loop have none
-        line += f", control.state_source {json.loads(parameters['control.state_source'])}"
+        line += f", control.state_source {got(parameters, 'control.state_source')}"
     lines.append(line)
     lines.append(
-        f"versions   gyromj {run.get('gyromj_version', '?')}, MuJoCo {run.get('mujoco_version', '?')}, "
-        f"commit {run.get('git_commit', '?')}"
+        f"versions   gyromj {got(run, 'gyromj_version')}, MuJoCo {got(run, 'mujoco_version')}, "
+        f"commit {got(run, 'git_commit')}"
     )
-    if "signal_rate_hz" in run:
-        rates = f"signals {float(run['signal_rate_hz']):g} Hz, transforms {float(run.get('tf_rate_hz', 'nan')):g} Hz"
-        if "magnification" in run:
-            rates += f", magnified twin x{float(run['magnification']):g}"
-        step = f", physics step {float(run['sim_timestep_s']) * 1e3:.4g} ms" if "sim_timestep_s" in run else ""
-        lines.append(f"rates      {rates} (control period {float(run['ctrl_dt_s']) * 1e3:g} ms{step})")
+    signal_hz, tf_hz, ctrl_dt = (_number(run.get(k)) for k in ("signal_rate_hz", "tf_rate_hz", "ctrl_dt_s"))
+    if signal_hz is not None:
+        rates = f"signals {signal_hz:g} Hz, transforms {tf_hz if tf_hz is not None else float('nan'):g} Hz"
+        magnification = _number(run.get("magnification"))
+        if magnification is not None:
+            rates += f", magnified twin x{magnification:g}"
+        step_s = _number(run.get("sim_timestep_s"))
+        step = f", physics step {step_s * 1e3:.4g} ms" if step_s is not None else ""
+        period = f"control period {ctrl_dt * 1e3:g} ms" if ctrl_dt is not None else "control period ?"
+        lines.append(f"rates      {rates} ({period}{step})")
     lines.append(f"messages   {sum(info.message_counts.values())}")
     for topic in sorted(info.message_counts):
         lines.append(f"  {topic:<20} {info.message_counts[topic]:>9}  {info.schemas.get(topic, '')}")
     if info.attachments:
         lines.append("attached   " + ", ".join(sorted(info.attachments)))
-    summary = info.metadata.get(METADATA_SUMMARY)
     if summary:
-        shown = {k: json.loads(v) for k, v in summary.items() if k in ("sim_time_s", "wall_time_s", "interrupted")}
+        shown = {k: summary[k] for k in ("sim_time_s", "wall_time_s", "interrupted") if k in summary}
         lines.append(
-            "summary    " + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}" for k, v in shown.items())
+            "summary    "
+            + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {_shown(v)}" for k, v in shown.items())
         )
         lines += _results(summary)
     return "\n".join(lines)
 
 
-def _results(summary: dict[str, str]) -> list[str]:
-    """The run's headline figures from the summary it was closed with (an unmeasured one with its reason)."""
-    values = {}
-    for key, text in summary.items():
-        with contextlib.suppress(ValueError):
-            values[key] = json.loads(text)
-    why = values.get("unmeasured") or {}
+def _results(values: dict[str, Any]) -> list[str]:
+    """The run's headline figures from the summary it was closed with (an unmeasured one with its reason;
+    one in an unexpected form shown as it is)."""
+    why = values.get("unmeasured")
+    why = why if isinstance(why, dict) else {}
 
     def figure(key: str, show) -> str:
         value = values.get(key)
-        return show(value) if value is not None else f"not measured ({why.get(key, 'not in this log')})"
+        if value is None:
+            return f"not measured ({_shown(why.get(key, 'not in this log'))})"
+        try:
+            return show(value)
+        except (TypeError, ValueError, AttributeError):
+            return f"{_shown(value)} (not a figure gyromj writes)"
 
     out = []
     if "platform_rms_error_rad" in values:
@@ -169,11 +211,13 @@ def _results(summary: dict[str, str]) -> list[str]:
         out.append("           isolation [dB] " + figure("isolation_db", lambda v: ", ".join(
             f"{k} Hz {d:.1f}" for k, d in v.items())))  # fmt: skip
     if values.get("tracking_error_rel") is not None:
-        out.append(f"           cone tracking error {100 * values['tracking_error_rel']:.2f} % of the cone")
+        cone = figure("tracking_error_rel", lambda v: f"{100 * v:.2f} % of the cone")
+        out.append(f"           cone tracking error {cone}")
     sigmas = {k: v for k, v in values.items() if k.startswith("sigma_accel_") and not k.endswith("_spread")}
     if sigmas and all(v is not None for v in sigmas.values()):
-        named = (f"{k.removeprefix('sigma_accel_').removesuffix('_rad_s2')} {v:.3g}" for k, v in sigmas.items())
-        out.append("           launcher sigma of angular acceleration [rad/s^2]: " + ", ".join(named))
+        axis = {k: k.removeprefix("sigma_accel_").removesuffix("_rad_s2") for k in sigmas}
+        named = ", ".join(figure(k, lambda v, k=k: f"{axis[k]} {v:.3g}") for k in sigmas)
+        out.append("           launcher sigma of angular acceleration [rad/s^2]: " + named)
     return out
 
 

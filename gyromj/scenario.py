@@ -205,14 +205,7 @@ def load(
     """Load, override and validate a scenario; raise ConfigError with one clear line on bad input.
     labels: how to name an override in a message (``{"duration=3": "--duration 3"}``; default ``--set``)."""
     path = resolve_path(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"scenario file {str(path)!r} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
-    except OSError as exc:
-        raise ConfigError(f"scenario file {str(path)!r} cannot be read ({exc.strerror})") from None
+    raw = read_toml(path, "scenario file")
     raw.setdefault("name", path.stem)
     weights = raw.get("control", {}).get("weights") if isinstance(raw.get("control"), dict) else None
     if isinstance(weights, str) and weights not in ("initial", "optimized") and not Path(weights).is_absolute():
@@ -228,7 +221,7 @@ def load(
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(raw, key, value)
-        given[key] = labels.get(item, f"--set {item}") if labels else f"--set {item}"
+        given[key] = labels.get(item, f"--set {echo(item)}") if labels else f"--set {echo(item)}"
     try:
         return validate(raw, source=str(path))
     except ConfigError as exc:
@@ -238,6 +231,26 @@ def load(
         if named:
             raise ConfigError(f"{', '.join(named)}: {message}") from None
         raise
+
+
+def echo(text: str, limit: int = 100) -> str:
+    """A user's text as a message repeats it: cut to a readable length (an input may be megabytes)."""
+    return text if len(text) <= limit else f"{text[: limit - 20]}...({len(text)} characters)"
+
+
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """A TOML file's tables, or ConfigError naming the file and what is wrong with it (``what`` names the
+    file's role: "scenario file", "control.weights file")."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    except RecursionError:
+        raise ConfigError(f"{what} {str(path)!r} nests its arrays or tables too deeply to be read") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {str(path)!r} cannot be read ({exc.strerror})") from None
 
 
 def _names(message: str, key: str) -> bool:
@@ -259,6 +272,8 @@ def validate(raw: dict[str, Any], source: str = "scenario") -> Scenario:
         return Scenario.model_validate(raw)
     except ValidationError as exc:
         raise ConfigError(f"{source}: {_describe(exc)}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: a value nests its arrays or tables too deeply to be read") from None
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -267,14 +282,16 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key or any(not part.isidentifier() for part in key.split(".")):
-        raise ConfigError(f"--set must be key=value with a dotted key such as pedestal.mass=400, got {item!r}")
+        raise ConfigError(f"--set must be key=value with a dotted key such as pedestal.mass=400, got {echo(item)!r}")
     text = text.strip()
     if not text:
-        raise ConfigError(f"--set {key}: the value is empty")
+        raise ConfigError(f"--set {echo(key)}: the value is empty")
     try:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         value = text
+    except RecursionError:
+        raise ConfigError(f"--set {echo(key)}: the value nests its arrays too deeply to be read") from None
     return key, value
 
 
@@ -284,7 +301,7 @@ def _set_dotted(raw: dict[str, Any], key: str, value: Any) -> None:
     for part in parts[:-1]:
         child = node.setdefault(part, {})
         if not isinstance(child, dict):
-            raise ConfigError(f"--set {key}: {part!r} is a value, not a section")
+            raise ConfigError(f"--set {echo(key)}: {part!r} is a value, not a section")
         node = child
     node[parts[-1]] = value
 

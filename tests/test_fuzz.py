@@ -226,3 +226,61 @@ def test_files_at_output_paths_are_never_touched_without_force(workdir, command,
 
 def test_field_info_knows_aliases():
     assert field_info("road.class").json_schema_extra["unit"] == "-"
+
+
+DEEP = "[" * 5000 + "]" * 5000  # deeper than Python's recursion limit (1000): tomllib recursed into it
+
+
+@pytest.mark.parametrize("where", ["scenario file", "--set", "control.weights file", "dotted key"])
+def test_input_nested_beyond_the_recursion_limit_is_refused_in_one_line(workdir, where):
+    # a RecursionError's traceback before; now one line naming the file or the option
+    argv = ["run", "bump", "--no-log", "--duration", "0.01"]
+    if where == "scenario file":
+        Path("deep.toml").write_text(f'name = "deep"\n[sim]\nx = {DEEP}\n')
+        argv[1], named = "deep.toml", "scenario file 'deep.toml'"
+    elif where == "--set":
+        argv += ["--set", f"sim.x={DEEP}"]
+        named = "--set sim.x"
+    elif where == "control.weights file":
+        Path("w.toml").write_text(f"q = {DEEP}\nr = [1]\n")
+        argv += ["--set", f"control.weights={Path('w.toml').resolve()}"]
+        named = "control.weights file"
+    else:
+        argv += ["--set", ".".join(["a"] * 3000) + "=1"]
+        named = "characters): unknown key 'a'"  # the key, cut to a readable length
+    status, _, err = call(argv)
+    assert_one_line_error(status, err)
+    assert named in err and len(err) < 400, err
+
+
+def test_a_fault_of_gyromj_itself_is_one_line_naming_it(monkeypatch):
+    # an exception no input explains is reported on one line with where it came from (exit 1), and
+    # GYROMJ_TRACEBACK=1 gives the traceback to whoever debugs it
+    from gyromj.cli import inspection
+
+    def broken(args):
+        return {}["missing"]
+
+    monkeypatch.setattr(inspection, "cmd_scenarios", broken)
+    monkeypatch.delenv("GYROMJ_TRACEBACK", raising=False)
+    status, _, err = call(["scenarios"])
+    assert_one_line_error(status, err, expected=1)
+    assert "internal error" in err and "KeyError at test_fuzz.py" in err
+    monkeypatch.setenv("GYROMJ_TRACEBACK", "1")
+    with pytest.raises(KeyError):
+        main(["scenarios"])
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full (every write: ENOSPC)")
+@pytest.mark.parametrize("argv", [["scenarios"], ["params"], ["run", "bump", "--duration", "0.01", "--no-log"]])
+def test_a_full_standard_output_is_one_line_and_exit_4(workdir, argv):
+    # print() into a full disk raised OSError's traceback before, or Python's "Exception ignored" at exit
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "gyromj", *argv], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=300)  # fmt: skip
+    lines = [line for line in done.stderr.splitlines() if line.strip() and "compiling" not in line]
+    assert done.returncode == 4, done.stderr
+    assert lines == [f"gyromj {argv[0]}: standard output cannot be written (No space left on device)"], done.stderr

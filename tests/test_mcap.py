@@ -15,6 +15,8 @@ import mujoco
 import numpy as np
 import pytest
 from google.protobuf.json_format import MessageToDict
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
@@ -509,3 +511,36 @@ def test_info_shows_the_runs_results_from_the_summary_it_was_closed_with(tmp_pat
     assert f"platform inertial attitude error: rms {rms:.3g} mrad, peak {peak:.3g} mrad" in printed
     assert f"isolation [dB] not measured ({summary['unmeasured']['isolation_db']})" in printed
     assert f"pedestal_pitch {summary['sigma_accel_pedestal_pitch_rad_s2']:.3g}" in printed
+
+
+_KEYS = {
+    "gyromj.run": ["scenario", "seed", "gyromj_version", "signal_rate_hz", "tf_rate_hz", "ctrl_dt_s", "magnification",
+                   "sim_timestep_s"],
+    "gyromj.parameters": ["control.mode", "control.state_source"],
+    "gyromj.summary": ["sim_time_s", "wall_time_s", "interrupted", "unmeasured", "platform_rms_error_rad",
+                       "platform_peak_error_rad", "settling_time_s", "isolation_db", "tracking_error_rel",
+                       "sigma_accel_pedestal_pitch_rad_s2"],
+}  # fmt: skip
+_CRAFTED = st.one_of(
+    st.text(max_size=300),
+    st.sampled_from(["null", "true", "[1, 2]", '{"a": 1}', '"text"', "NaN", "1e400", "-0", "[" * 3000, "{}"]),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_info_reads_a_crafted_logs_metadata_without_failing(tmp_path, capsys, data):
+    # A log from another program (or edited) may hold any text under gyromj's metadata names: info shows
+    # what it can and never raises (a crafted log gave a traceback before).
+    from mcap.writer import Writer
+
+    path = tmp_path / "crafted.mcap"
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start()
+        for name, keys in _KEYS.items():
+            chosen = data.draw(st.lists(st.sampled_from(keys), unique=True), label=name)
+            writer.add_metadata(name, {k: data.draw(_CRAFTED, label=k) for k in chosen})
+        writer.finish()
+    assert main(["info", str(path)]) == 0
+    assert "closed     yes" in capsys.readouterr().out

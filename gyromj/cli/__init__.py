@@ -2,8 +2,9 @@
 
 Exit status: 0 success, 2 bad input (one line naming the field, the rule and the value), 3 the physics
 diverged (the message names MuJoCo's warning and the simulated time), 4 an output could not be written
-(a full or read-only disk: one line, the partial log kept as FILE.partial), 130 / 143 interrupted by
-SIGINT / SIGTERM (every log closed). The package imports nothing heavy until a subcommand runs.
+(a full or read-only disk, a full standard output: one line, the partial log kept as FILE.partial),
+130 / 143 interrupted by SIGINT / SIGTERM (every log closed), 1 a fault of gyromj itself (one line;
+GYROMJ_TRACEBACK=1 for its traceback). The package imports nothing heavy until a subcommand runs.
 
 Its modules: :mod:`gyromj.cli.parser` (every subcommand's options and :func:`main`, the error boundary),
 :mod:`gyromj.cli.common` (the exit codes, the one-line-error parser, what the commands share), and the

@@ -10,10 +10,21 @@ imported until a subcommand runs.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
+from pathlib import Path
 
 from gyromj.cli import inspection, models, run, studies
-from gyromj.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_WRITE_FAILED, Parser
+from gyromj.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_DIVERGED,
+    EXIT_FAULT,
+    EXIT_INTERRUPTED,
+    EXIT_WRITE_FAILED,
+    Parser,
+)
+from gyromj.errors import OutputWriteError, PhysicsError
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -186,20 +197,37 @@ def _version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The error boundary of every subcommand: bad input exits 2 with one line, a divergence 3, an
-    interruption 128 + the signal (130 for Ctrl-C), never with a traceback."""
-    from gyromj.errors import OutputWriteError, PhysicsError
-
+    """The error boundary of every subcommand: bad input exits 2 with one line, a divergence 3, a file or
+    standard output that cannot be read or written 4, an interruption 128 + the signal (130 for Ctrl-C),
+    and a fault of gyromj itself 1 with one line naming it; never a traceback."""
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv else "gyromj"
+    stdout = sys.stdout
+    if stdout is not None:  # None: the process was started with its standard output closed
+        sys.stdout = _Guarded(stdout, "standard output")
     try:
         if command in studies.OWN_PARSERS:  # their own --help: the arguments go to the study whole
-            return studies.OWN_PARSERS[command](argv[1:])
-        parser = make_parser()
-        args, extra = parser.parse_known_args(argv)
-        if extra:  # named by the subcommand they were given to
-            parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
-        return args.func(args)
+            status = studies.OWN_PARSERS[command](argv[1:])
+        else:
+            parser = make_parser()
+            args, extra = parser.parse_known_args(argv)
+            if extra:  # named by the subcommand they were given to
+                parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+            status = args.func(args)
+        if sys.stdout is not None:  # a full standard output
+            sys.stdout.flush()  # is an error of this command, not of Python's exit
+        return status
+    except SystemExit:  # --help, --version and argparse's errors: what they printed must reach the stream
+        try:
+            if sys.stdout is not None:
+                sys.stdout.flush()
+        except OutputWriteError as exc:
+            _drop_standard_output(stdout)
+            print(f"gyromj {command}: {exc}", file=sys.stderr)
+            raise SystemExit(EXIT_WRITE_FAILED) from None
+        except BrokenPipeError:
+            _drop_standard_output(stdout)
+        raise
     except ValueError as exc:  # ConfigError and every other bad-input error
         if _caused_by_interrupt(exc):
             print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
@@ -209,20 +237,80 @@ def main(argv: list[str] | None = None) -> int:
     except PhysicsError as exc:
         print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
-    except OutputWriteError as exc:
-        print(f"gyromj {command}: {exc}", file=sys.stderr)
-        return EXIT_WRITE_FAILED
     except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (start-up, imports)
         print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except BrokenPipeError:  # output piped into `head` and the like
+    except BrokenPipeError:  # output piped into `head` and the like: the reader has what it wanted
+        _drop_standard_output(stdout)
         return 0
+    except OutputWriteError as exc:
+        _drop_standard_output(stdout)
+        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+    except OSError as exc:  # a file that cannot be read or written where no command expected it
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"gyromj {command}: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+    except RecursionError:  # an input nested deeper than Python reads (each reader names its own)
+        print(f"gyromj {command}: an input is nested too deeply to be read", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:
         # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
         if _caused_by_interrupt(exc):
             print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
             return EXIT_INTERRUPTED
-        raise
+        if os.environ.get("GYROMJ_TRACEBACK"):
+            raise
+        print(f"gyromj {command}: internal error, please report it: {_fault(exc)} "
+              "(GYROMJ_TRACEBACK=1 shows the traceback)", file=sys.stderr)  # fmt: skip
+        return EXIT_FAULT
+    finally:
+        if isinstance(sys.stdout, _Guarded):
+            sys.stdout = stdout
+
+
+class _Guarded:
+    """A text stream whose write errors (a full disk, a closed pipe's EIO) are the command's own
+    OutputWriteError naming the stream; a closed pipe stays BrokenPipeError (the reader stopped)."""
+
+    def __init__(self, stream, name: str):
+        self._stream, self._name = stream, name
+
+    def _guard(self, call, *args):
+        try:
+            return call(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise OutputWriteError(f"{self._name} cannot be written ({exc.strerror or exc})") from None
+
+    def write(self, text: str) -> int:
+        return self._guard(self._stream.write, text)
+
+    def flush(self) -> None:
+        self._guard(self._stream.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _drop_standard_output(stream) -> None:
+    """Point the process's standard output at /dev/null, so that Python's own flush at exit does not
+    fail again on what the stream still buffers."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, stream.fileno())
+        os.close(devnull)
+
+
+def _fault(exc: BaseException) -> str:
+    """The exception and the innermost frame that raised it, on one line."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" at {Path(frames[-1].filename).name}:{frames[-1].lineno}" if frames else ""
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}{where}" + (f": {text[:200]}" if text else "")
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:

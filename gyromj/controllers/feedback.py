@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +45,7 @@ from gyromj.controllers.record import ControlRecord
 from gyromj.errors import ConfigError
 from gyromj.model import FREE_BASE, Scene, platform_on_free_base, sensor_slice
 from gyromj.names import CORRECTION_MOTORS, SPIN_JOINTS
-from gyromj.scenario import scenario_dir
+from gyromj.scenario import read_toml, scenario_dir
 from gyromj.sensors import SensorSuite
 from gyromj.summary import Part
 
@@ -84,11 +83,11 @@ def load_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray, str]:
             )
     if not path.is_file():
         raise ConfigError(f"control.weights: {choice!r} is neither initial, optimized nor an existing file")
+    raw = read_toml(path, "control.weights file")
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
         q = np.diag(np.asarray(raw["q"], dtype=float))
         r = np.diag(np.asarray(raw["r"], dtype=float))
-    except (tomllib.TOMLDecodeError, KeyError, ValueError, TypeError, OSError) as exc:
+    except (KeyError, ValueError, TypeError, RecursionError) as exc:
         raise ConfigError(f"control.weights file {str(path)!r}: needs arrays q (14) and r (7): {exc}") from None
     if q.shape != (14, 14) or r.shape != (7, 7):
         raise ConfigError(f"control.weights file {str(path)!r}: q must have 14 entries and r 7")
