@@ -28,6 +28,7 @@ __version__ = "0.1.0"
 
 # public name -> (module, attribute)
 _LAZY = {
+    "ArgumentTypeError": ("gyromj.errors", "ArgumentTypeError"),
     "ConfigError": ("gyromj.errors", "ConfigError"),
     "PhysicsError": ("gyromj.errors", "PhysicsError"),
     "Scene": ("gyromj.model", "Scene"),
@@ -42,7 +43,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
-    from gyromj.errors import ConfigError, PhysicsError
+    from gyromj.errors import ArgumentTypeError, ConfigError, PhysicsError
     from gyromj.model import Scene, build
     from gyromj.scenario import Scenario, bundled_scenarios
     from gyromj.scenario import load as load_scenario
@@ -64,17 +65,27 @@ def __dir__() -> list[str]:  # the API, though its names are imported on first u
     return sorted({*__all__, "__version__"})
 
 
+def _scene(scene):
+    """A Scene, built from a Scenario; anything else refused naming the argument."""
+    from gyromj.errors import ArgumentTypeError
+    from gyromj.model import Scene, build
+    from gyromj.scenario import Scenario
+
+    if isinstance(scene, Scenario):
+        return build(scene)
+    if not isinstance(scene, Scene):
+        raise ArgumentTypeError(f"scene must be a gyromj.Scene or a gyromj.Scenario, got {type(scene).__name__}")
+    return scene
+
+
 def linearize(scene, **options):
     """The engine's continuous-time linearisation at the operating point, as a ``control.StateSpace``
     (state: joint angles and rates, spin joints left out; inputs: the correction motors). scene: a Scene
     or a Scenario. Options go to :func:`gyromj.controllers.linearize.linearize` (joints, actuators,
     data, eps)."""
     from gyromj.controllers.linearize import linearize as engine_linearization
-    from gyromj.model import build
-    from gyromj.scenario import Scenario
 
-    if isinstance(scene, Scenario):
-        scene = build(scene)
+    scene = _scene(scene)
     return engine_linearization(scene, **options).statespace()
 
 
@@ -86,11 +97,8 @@ def linearize_platform(scene):
     import numpy as np
 
     from gyromj.controllers.linearize import controlled_subsystem
-    from gyromj.model import build
-    from gyromj.scenario import Scenario
 
-    if isinstance(scene, Scenario):
-        scene = build(scene)
+    scene = _scene(scene)
     lin = controlled_subsystem(scene)
     b = np.hstack([lin.B, lin.meta["E"]])
     n = lin.A.shape[0]
@@ -101,6 +109,7 @@ def linearize_platform(scene):
 
 
 __all__ = [
+    "ArgumentTypeError",
     "linearize",
     "linearize_platform",
     "ConfigError",

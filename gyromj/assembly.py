@@ -19,6 +19,7 @@ from gyromj.components import (
     RoadDriver,
 )
 from gyromj.controllers.record import ControlRecord
+from gyromj.errors import ArgumentTypeError
 from gyromj.model import Scene
 
 
@@ -47,6 +48,17 @@ def assemble(
         from gyromj.excitation import PedestalExcitation
 
         parts.append(PedestalExcitation(scene))
+    if controller is not None and not (hasattr(controller, "before_step") or callable(controller)):
+        raise ArgumentTypeError(
+            f"controller must be a component (with before_step) or a function controller(model, data), "
+            f"got {type(controller).__name__}"
+        )
+    for i, o in enumerate(observers):
+        if not (hasattr(o, "before_step") or callable(o)):
+            raise ArgumentTypeError(
+                f"observers[{i}] must be a component (with before_step) or a function observer(model, data), "
+                f"got {type(o).__name__}"
+            )
     if controller is None and s.control.mode != "none":
         from gyromj.controllers.feedback import PlatformController
 

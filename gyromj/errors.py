@@ -26,3 +26,8 @@ class Interrupted(Exception):
 
 class OutputWriteError(OSError):
     """An output could not be written while the command ran (a full or read-only disk)."""
+
+
+class ArgumentTypeError(TypeError):
+    """A Python API argument of the wrong type: the message names the argument, the type it must have
+    and what it got (gyromj.arguments)."""

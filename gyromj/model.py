@@ -443,6 +443,10 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     """Compile the scene and add its named operating point: the launcher at static equilibrium, the
     platform at its initial angles, and the rotors at n_g with their spin motors commanding n_g.
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
+    from gyromj import arguments
+
+    arguments.instance("s", s, Scenario, " (gyromj.load_scenario(name) reads one)")
+    lock = arguments.strings("lock", lock)
     held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
     if s.missiles.launch_count:  # a salvo needs the rails, also on a held launcher
         held = tuple(j for j in held if not j.endswith("_rail"))

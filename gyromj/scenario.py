@@ -8,6 +8,7 @@ the default of ``gyromj.parameters``. ``--set key=value`` overrides any field by
 from __future__ import annotations
 
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from gyromj.errors import ConfigError
+from gyromj.errors import ArgumentTypeError, ConfigError
 from gyromj.names import DEFAULT_SCENARIO
 from gyromj.parameters import (
     Control,
@@ -204,6 +205,14 @@ def load(
 ) -> Scenario:
     """Load, override and validate a scenario; raise ConfigError with one clear line on bad input.
     labels: how to name an override in a message (``{"duration=3": "--duration 3"}``; default ``--set``)."""
+    from gyromj import arguments
+
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ArgumentTypeError(
+            f"name_or_path must be a bundled scenario's name or a .toml file's path, got {type(name_or_path).__name__}"
+        )
+    name_or_path = str(name_or_path)
+    overrides = arguments.strings("overrides", overrides)
     path = resolve_path(name_or_path)
     raw = read_toml(path, "scenario file")
     raw.setdefault("name", path.stem)

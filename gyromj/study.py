@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gyromj import arguments
 from gyromj.outputs import check_file, check_output_path, companion_log_path, partial_path
 from gyromj.scenario import Scenario, validate
 from gyromj.summary import LogRecord, Part, RunSummary
@@ -282,12 +283,22 @@ def run_scenario(
     """
     from gyromj.assembly import assemble
     from gyromj.errors import Interrupted, PhysicsError
-    from gyromj.mcaplog import McapLog
-    from gyromj.model import build
+    from gyromj.mcaplog import LogOptions, McapLog
+    from gyromj.model import Scene, build
     from gyromj.simulate import RunResult, loop
     from gyromj.supervise import StopAtStartUp, interruptible
 
-    s = scenario
+    s = _checked_scenario(scenario)
+    arguments.flag("companions", companions)
+    arguments.optional("log", log, LogOptions)
+    record_pedestal = arguments.path("record_pedestal", record_pedestal)
+    arguments.flag("force", force)
+    pace = arguments.positive("pace", pace)
+    arguments.optional("scene", scene, Scene, " (gyromj.build(scenario))")
+    observers = arguments.sequence("observers", observers)
+    duration = arguments.seconds("duration", duration)
+    arguments.function("stop", stop)
+    arguments.function("announce", announce)
     companion_paths_by_label = companion_logs(s, log) if companions else {}
     companion_paths = list(companion_paths_by_label.values())
     if record_pedestal is not None:  # every output checked before any work
@@ -367,6 +378,13 @@ def load_kernels() -> None:
     compiled.warm_up()
 
 
+def _checked_scenario(scenario: Any) -> Scenario:
+    from gyromj.scenario import Scenario
+
+    hint = " (gyromj.load_scenario(name) reads one)"
+    return arguments.instance("scenario", scenario, Scenario, hint)
+
+
 def run(
     scenario: Scenario,
     *,
@@ -405,6 +423,7 @@ def run_study(
     the prescribed excitation is scaled over).
     Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
     """
-    s = scenario if duration is None else scenario.model_copy(update={"duration": float(duration)})
+    scenario, duration = _checked_scenario(scenario), arguments.seconds("duration", duration)
+    s = scenario if duration is None else scenario.model_copy(update={"duration": duration})
     options = {"log": log, "record_pedestal": record_pedestal, "force": force, "stop": stop, "announce": announce}
     return run_scenario(s, **options).summary

@@ -187,3 +187,37 @@ def test_a_companion_that_failed_before_writing_names_no_log(tmp_path, monkeypat
     raw = short().model_dump(by_alias=True)
     summary, error, log = gyromj.study._companion(raw, str(tmp_path / "c.mcap"), "", False)
     assert summary is None and error == "RuntimeError: failed before the first step" and log is None
+
+
+def _calls(s):
+    return {
+        "gyromj.run('bump')": (lambda: gyromj.run("bump"), gyromj.ArgumentTypeError, "scenario must be"),
+        "run_study(duration=-5)": (lambda: gyromj.run_study(s, duration=-5), gyromj.ConfigError, "duration must be"),
+        "run(duration='1')": (lambda: gyromj.run(s, duration="1"), gyromj.ArgumentTypeError, "duration must be"),
+        "run(duration=nan)": (lambda: gyromj.run(s, duration=float("nan")), gyromj.ConfigError, "duration must be"),
+        "run(observers=None)": (lambda: gyromj.run(s, observers=None), gyromj.ArgumentTypeError, "observers must"),
+        "run(observers=[5])": (lambda: gyromj.run(s, observers=[5]), gyromj.ArgumentTypeError, "observers[0] must"),
+        "run(controller=5)": (lambda: gyromj.run(s, controller=5), gyromj.ArgumentTypeError, "controller must"),
+        "run(stop=5)": (lambda: gyromj.run(s, stop=5), gyromj.ArgumentTypeError, "stop must"),
+        "run(scene=scenario)": (lambda: gyromj.run(s, scene=s), gyromj.ArgumentTypeError, "scene must"),
+        "run_study(record_pedestal=3)": (lambda: gyromj.run_study(s, record_pedestal=3), gyromj.ArgumentTypeError,
+                                          "record_pedestal must"),
+        "run_study(force='yes')": (lambda: gyromj.run_study(s, force="yes"), gyromj.ArgumentTypeError, "force must"),
+        "load_scenario(5)": (lambda: gyromj.load_scenario(5), gyromj.ArgumentTypeError, "name_or_path must"),
+        "load_scenario(overrides='a=1')": (lambda: gyromj.load_scenario("bump", overrides="a=1"),
+                                           gyromj.ArgumentTypeError, "overrides must"),
+        "build('bump')": (lambda: gyromj.build("bump"), gyromj.ArgumentTypeError, "must be a gyromj.scenario.Scenario"),
+        "linearize('x')": (lambda: gyromj.linearize("x"), gyromj.ArgumentTypeError, "scene must"),
+        "linearize_platform(None)": (lambda: gyromj.linearize_platform(None), gyromj.ArgumentTypeError, "scene must"),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(_calls(None)))
+def test_the_api_refuses_a_wrong_argument_naming_it(name):
+    # Before: AttributeError or TypeError from deep inside, or (duration=-5) accepted. Now the documented
+    # errors, a TypeError for a wrong type and a ValueError for a value out of range, naming the argument.
+    call, error, named = _calls(gyromj.load_scenario("bump"))[name]
+    with pytest.raises(error) as raised:
+        call()
+    assert named in str(raised.value)
+    assert isinstance(raised.value, TypeError if error is gyromj.ArgumentTypeError else ValueError)

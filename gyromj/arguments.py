@@ -1,0 +1,86 @@
+"""The Python API's argument checks: each raises the project's documented error naming the argument, the
+rule and what it got (:class:`gyromj.errors.ArgumentTypeError`, a TypeError, for a wrong type;
+:class:`gyromj.errors.ConfigError`, a ValueError, for a value out of range), so that a wrong call fails
+at the call, not as an AttributeError deep inside.
+
+Standard library only: the public entry points call these before they import anything heavy.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from gyromj.errors import ArgumentTypeError, ConfigError
+
+
+def _got(value: Any) -> str:
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 60 else text[:57] + '...'}"
+
+
+def instance(name: str, value: Any, kind: type, hint: str = "") -> Any:
+    if not isinstance(value, kind):
+        raise ArgumentTypeError(f"{name} must be a {kind.__module__}.{kind.__qualname__}{hint}, got {_got(value)}")
+    return value
+
+
+def optional(name: str, value: Any, kind: type, hint: str = "") -> Any:
+    return None if value is None else instance(name, value, kind, hint)
+
+
+def seconds(name: str, value: Any, *, allow_none: bool = True) -> float | None:
+    """A time [s]: a finite real number > 0 (None where the argument may be left out)."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ArgumentTypeError(f"{name} must be a number of seconds, got {_got(value)}")
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{name} must be finite and greater than 0 [s], got {value!r}")
+    return float(value)
+
+
+def positive(name: str, value: Any) -> float | None:
+    """A ratio or rate: None, or a finite real number > 0."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ArgumentTypeError(f"{name} must be a number, got {_got(value)}")
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{name} must be finite and greater than 0, got {value!r}")
+    return float(value)
+
+
+def flag(name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ArgumentTypeError(f"{name} must be True or False, got {_got(value)}")
+    return value
+
+
+def path(name: str, value: Any) -> Path | None:
+    if value is None:
+        return None
+    if not isinstance(value, (str, os.PathLike)) or (isinstance(value, str) and not value):
+        raise ArgumentTypeError(f"{name} must be a file path (str or pathlib.Path), got {_got(value)}")
+    return Path(value)
+
+
+def function(name: str, value: Any) -> Any:
+    if value is not None and not callable(value):
+        raise ArgumentTypeError(f"{name} must be a function or None, got {_got(value)}")
+    return value
+
+
+def strings(name: str, value: Any) -> tuple[str, ...]:
+    """A list or tuple of strings (a lone string is refused: it would be read letter by letter)."""
+    if isinstance(value, str) or not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise ArgumentTypeError(f"{name} must be a list of strings such as ['pedestal.mass=400'], got {_got(value)}")
+    return tuple(value)
+
+
+def sequence(name: str, value: Any) -> tuple[Any, ...]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        raise ArgumentTypeError(f"{name} must be a list or tuple, got {_got(value)}")
+    return tuple(value)
