@@ -1,6 +1,12 @@
 """The errors a user can meet, in a module that imports nothing heavy (the command line catches them)."""
 
 
+def echo(text: object, limit: int = 100) -> str:
+    """A user's input as a message repeats it: cut to a readable length (an input may be megabytes)."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[: limit - 20]}...({len(text)} characters)"
+
+
 class ConfigError(ValueError):
     """Bad input: the message names the field, the rule and the value received."""
 

@@ -24,6 +24,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from gyromj.arguments import not_a_file
 from gyromj.errors import ConfigError
 from gyromj.model import Scene, sensor_slice
 from gyromj.rotations import quat_to_euler
@@ -128,8 +129,8 @@ def load_recording(path: str, start: float, duration: float) -> dict[str, np.nda
     """A pedestal recording from ``start`` on, on the replay's clock (t = 0 at start)."""
     if not path:
         raise ConfigError("excitation.recording: source = 'recorded' needs the path of a recording (.npz)")
-    if not Path(path).is_file():
-        raise ConfigError(f"excitation.recording: {path!r} does not exist")
+    if why := not_a_file(path):
+        raise ConfigError(f"excitation.recording: {path!r} {why}")
     try:
         with np.load(path, allow_pickle=False) as data:
             r = {k: np.asarray(data[k], dtype=float) for k in data.files if k != "meta"}

@@ -17,6 +17,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from gyromj.arguments import not_a_file
 from gyromj.mcaplog import EPOCH_NS, METADATA_PARAMETERS, METADATA_RUN, METADATA_SUMMARY
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -46,10 +47,8 @@ class LogInfo:
 
 
 def _check_magic(path: Path) -> None:
-    if path.is_dir():
-        raise LogReadError(f"{path}: is a folder, not an MCAP file")
-    if not path.is_file():
-        raise LogReadError(f"{path}: no such file")
+    if why := not_a_file(path):
+        raise LogReadError(f"{path}: {why}")
     with path.open("rb") as f:
         head = f.read(len(MCAP_MAGIC))
     if head != MCAP_MAGIC:

@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from gyromj.errors import ConfigError, OutputWriteError
+from gyromj.errors import ConfigError, OutputWriteError, echo
 
 # The --force of every command that writes a folder (replacing_folder)
 FORCE_INTO_FOLDER = (
@@ -68,16 +68,39 @@ def _check_parent(path: Path, flag: str) -> None:
         raise LogPathError(f"{flag} {path}: files cannot be created in {str(parent)!r} ({exc.strerror})") from None
 
 
+# What the temporary names add to an output's name: ".NAME.PID.tmp" (a pid has at most 7 digits on Linux)
+# and "NAME.partial"
+TEMPORARY_NAME_EXTRA = 13
+
+
+def _check_name(path: Path, flag: str) -> None:
+    """A name the file system takes, with room for its temporary names (the system's "File name too long"
+    would come only after the run)."""
+    try:
+        longest = os.pathconf(_parent(path), "PC_NAME_MAX")
+    except (OSError, ValueError):
+        longest = 255  # (Linux's and macOS's file systems)
+    size = len(os.fsencode(path.name))
+    if size + TEMPORARY_NAME_EXTRA > longest:
+        raise LogPathError(
+            f"{flag} {echo(path)}: the name is {size} bytes; this file system takes names of at most {longest}, "
+            f"and gyromj needs {TEMPORARY_NAME_EXTRA} of them for the name it writes under first"
+        )
+
+
 def check_file(path: Path | str, flag: str, force: bool = False, suffixes: tuple[str, ...] = ()) -> Path:
     """A file a command will write: refused (LogPathError naming the flag) unless it can be written."""
     if not str(path).strip():
         raise LogPathError(f"{flag}: the path is empty; name a file")
     path = Path(path)
     _check_parent(path, flag)
+    _check_name(path, flag)
     if suffixes and path.suffix not in suffixes:
-        raise LogPathError(f"{flag} {path}: must end in {' or '.join(suffixes)}")
+        raise LogPathError(f"{flag} {echo(path)}: must end in {' or '.join(suffixes)}")
     if path.is_dir():
-        raise LogPathError(f"{flag} {path}: is a folder, not a file")
+        raise LogPathError(f"{flag} {echo(path)}: is a folder, not a file")
+    if path.exists() and not path.is_file():  # never replaced, even with --force: it is not a file gyromj wrote
+        raise LogPathError(f"{flag} {echo(path)}: is not a regular file (a FIFO, socket or device); name a file")
     if path.exists() and not force:
         raise LogPathError(f"{flag} {path}: the file exists; pass --force to replace it (once the new one is complete)")
     return path
@@ -107,8 +130,9 @@ def check_folder(path: Path | str, flag: str, force: bool = False) -> Path:
     if path.resolve() == here or path.resolve() in here.parents:  # outputs mixed with whatever is there
         raise LogPathError(f"{flag} {path}: is the current folder or holds it; name a folder of its own")
     _check_parent(path, flag)
+    _check_name(path, flag)
     if path.exists() and not path.is_dir():
-        raise LogPathError(f"{flag} {path}: exists and is a file, not a folder")
+        raise LogPathError(f"{flag} {echo(path)}: exists and is a file, not a folder")
     if path.exists() and not force:
         raise LogPathError(
             f"{flag} {path}: the folder exists; pass --force to write into it (its files of the same names "

@@ -18,7 +18,8 @@ from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from gyromj.errors import ArgumentTypeError, ConfigError
+from gyromj.arguments import not_a_file
+from gyromj.errors import ArgumentTypeError, ConfigError, echo
 from gyromj.names import DEFAULT_SCENARIO
 from gyromj.parameters import (
     Control,
@@ -184,10 +185,8 @@ def resolve_path(name_or_path: str) -> Path:
     """A bundled scenario's name, or the path of a TOML file."""
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" or candidate.exists():
-        if candidate.is_dir():
-            raise ConfigError(f"scenario file {name_or_path!r} is a folder, not a .toml file")
-        if not candidate.is_file():
-            raise ConfigError(f"scenario file {name_or_path!r} does not exist")
+        if why := not_a_file(candidate):
+            raise ConfigError(f"scenario file {echo(name_or_path)!r} {why}")
         return candidate
     bundled = {b.name: b.path for b in bundled_scenarios()}
     if name_or_path not in bundled:
@@ -240,11 +239,6 @@ def load(
         if named:
             raise ConfigError(f"{', '.join(named)}: {message}") from None
         raise
-
-
-def echo(text: str, limit: int = 100) -> str:
-    """A user's text as a message repeats it: cut to a readable length (an input may be megabytes)."""
-    return text if len(text) <= limit else f"{text[: limit - 20]}...({len(text)} characters)"
 
 
 def read_toml(path: Path, what: str) -> dict[str, Any]:

@@ -284,3 +284,27 @@ def test_a_full_standard_output_is_one_line_and_exit_4(workdir, argv):
     lines = [line for line in done.stderr.splitlines() if line.strip() and "compiling" not in line]
     assert done.returncode == 4, done.stderr
     assert lines == [f"gyromj {argv[0]}: standard output cannot be written (No space left on device)"], done.stderr
+
+
+def test_a_fifo_is_named_for_what_it_is_as_input_and_refused_as_output(workdir):
+    # a FIFO was "does not exist" as a scenario and, as an output with --force, would have been replaced
+    os.mkfifo("pipe.toml")
+    status, _, err = call(["run", "pipe.toml", "--no-log"])
+    assert_one_line_error(status, err)
+    assert "is not a regular file (a FIFO, socket or device)" in err
+    os.mkfifo("pipe.json")
+    status, _, err = call(["run", "bump", "--no-log", "--duration", "0.01", "--summary-json", "pipe.json", "--force"])
+    assert_one_line_error(status, err)
+    assert "--summary-json pipe.json: is not a regular file" in err
+    assert Path("pipe.json").exists() and not Path("pipe.json").is_file()  # the FIFO is left as it was
+
+
+def test_a_name_too_long_for_the_file_system_is_refused_before_the_run(workdir):
+    # a 250-byte name fits the file system but not its temporary name: "File name too long" after the
+    # run before; now refused at once, naming the limit
+    longest = os.pathconf(".", "PC_NAME_MAX")
+    name = "s" * (longest - 5) + ".json"
+    status, _, err = call(["run", "bump", "--no-log", "--duration", "0.01", "--summary-json", name])
+    assert_one_line_error(status, err)
+    assert f"takes names of at most {longest}" in err and len(err) < 400
+    assert os.listdir(".") == ["notes.txt"]  # nothing written

@@ -282,7 +282,7 @@ def test_info_and_plot_on_truncated_and_foreign_files(bump_log, tmp_path, capsys
         assert main(command) == EXIT_BAD_INPUT
         assert "not an MCAP file" in capsys.readouterr().err
     assert main(["info", str(tmp_path / "missing.mcap")]) == EXIT_BAD_INPUT
-    assert "no such file" in capsys.readouterr().err
+    assert "does not exist" in capsys.readouterr().err
 
 
 def test_plot_draws_the_papers_figures(bump_log, tmp_path, capsys):

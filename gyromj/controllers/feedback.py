@@ -36,6 +36,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from gyromj.arguments import not_a_file
 from gyromj.compiled import bind
 from gyromj.controllers import period
 from gyromj.controllers.estimator import ROWS, FilterDesign, KalmanFilter, design_filter
@@ -81,8 +82,8 @@ def load_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray, str]:
                 f"control.weights = 'optimized': no optimized weights for scenario {s.name!r} "
                 f"(expected {path.name}); run `gyromj tune {s.name}` or give a weights file"
             )
-    if not path.is_file():
-        raise ConfigError(f"control.weights: {choice!r} is neither initial, optimized nor an existing file")
+    if why := not_a_file(path):
+        raise ConfigError(f"control.weights: {choice!r} is neither initial nor optimized, and as a file it {why}")
     raw = read_toml(path, "control.weights file")
     try:
         q = np.diag(np.asarray(raw["q"], dtype=float))
