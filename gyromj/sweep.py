@@ -159,17 +159,43 @@ class Progress:
             print(line, file=sys.stderr, flush=True)
 
 
-def read_records(out: Path) -> dict[str, dict[str, Any]]:
-    records = {}
+# What a run's record holds (the worker's result joined to its cell), with the types it must have
+RECORD_FIELDS = {"run_id": str, "status": str, "seed": int, "values": list, "wall_time_s": (int, float),
+                 "error": str}  # fmt: skip
+
+
+def _readable(path: Path) -> dict[str, Any] | None:
+    """A run's record as this program wrote it, or None when it is not (damaged, edited, another's)."""
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None
+    if not isinstance(record, dict) or record.get("run_id") != path.stem:
+        return None
+    if any(not isinstance(record.get(k), kind) or isinstance(record.get(k), bool) and kind is not str
+           for k, kind in RECORD_FIELDS.items()):  # fmt: skip
+        return None
+    if not isinstance(record.get("summary", {}), dict):
+        return None
+    return record
+
+
+def read_records(out: Path) -> tuple[dict[str, dict[str, Any]], list[Path]]:
+    """The run records in DIR/runs by run id, and the record files that cannot be read as one (those
+    runs are not done: a resumed sweep runs them again and writes their records anew)."""
+    records, unreadable = {}, []
     for path in sorted((out / "runs").glob("*.json")):
-        record = json.loads(path.read_text())
-        records[record["run_id"]] = record
-    return records
+        record = _readable(path)
+        if record is None:
+            unreadable.append(path)
+        else:
+            records[record["run_id"]] = record
+    return records, unreadable
 
 
 def write_table(out: Path, grid_keys: list[str]) -> Path:
     """Rewrite DIR/results.csv from the records (one row per run)."""
-    records = read_records(out)
+    records, _ = read_records(out)
     summary_keys = sorted({k for r in records.values() for k in r.get("summary", {})})
     columns = FIRST_COLUMNS + grid_keys + [k for k in summary_keys if k not in grid_keys]
     table = out / RESULTS
@@ -229,7 +255,12 @@ def sweep(
         write_text(manifest, json.dumps({"run_ids": sorted(r.run_id for r in runs)}) + "\n")
     if logs:
         (out / "logs").mkdir(exist_ok=True)
-    done = {rid for rid, r in read_records(out).items() if r["status"] == "ok"}
+    records, unreadable = read_records(out)
+    done = {rid for rid, r in records.items() if r["status"] == "ok"}
+    if unreadable and show:  # edited or damaged: run again rather than trusted or failed on
+        named = unreadable[0].name + (", ..." if len(unreadable) > 1 else "")
+        print(f"  {len(unreadable)} run records in {out / 'runs'} cannot be read as this program wrote them "
+              f"({named}): those runs run again", file=sys.stderr)  # fmt: skip
     todo = [r for r in runs if r.run_id not in done]
     unlogged = [rid for rid in done if logs and not (out / "logs" / f"{rid}.mcap").exists()]
     if unlogged and show:  # --logs asked of runs already done without it: say so rather than skip silently

@@ -118,3 +118,24 @@ def test_cluster_address_that_does_not_answer():
 
     with pytest.raises(ValueError, match="--cluster tcp://127.0.0.1:9: cannot reach the scheduler"):
         ClusterExecutor("tcp://127.0.0.1:9", timeout_s=1.0)
+
+
+def test_a_resumed_sweep_runs_again_the_runs_whose_records_were_edited_or_damaged(tmp_path, capsys):
+    # a record missing a key raised KeyError on resume before; now the run is run again and says so
+    out = tmp_path / "sweep"
+    args = ["sweep", "rest", "--grid", "vehicle.speed=0,1,2", "--duration", "0.05", "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    records = sorted((out / "runs").glob("*.json"))
+    edited, damaged, kept = records
+    record = json.loads(edited.read_text())
+    del record["status"]
+    edited.write_text(json.dumps(record))
+    damaged.write_text('{"run_id": ')
+    kept_mtime = kept.stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "2 run records" in err and "those runs run again" in err
+    assert kept.stat().st_mtime_ns == kept_mtime  # the readable one not redone
+    assert all(json.loads(p.read_text())["status"] == "ok" for p in records)
+    assert len(table(out)) == 3
