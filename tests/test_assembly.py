@@ -371,7 +371,11 @@ STUDIES = {
     "calibrate": ["calibrate", "--fit", "--out", "fit.toml", "--generations", "3", "--popsize", "2", "--workers", "2"],
     "accuracy": ["accuracy", "--ladder", "1e-4,2e-4", "--workers", "2", "--out", "accuracy"],
     "reproduce": ["reproduce", "--quick", "--workers", "2", "--out", "report"],
-}
+    "sweep": ["sweep", "rest", "--grid", "vehicle.speed=0,1,2,3", "--duration", "2", "--workers", "2", "--out", "s"],
+    "bench": ["bench", "bump", "--duration", "0.2", "--repeats", "1", "--user-run", "1"],
+    "tune": ["tune", "bump", "--duration", "0.5", "--seeds", "0,1", "--evaluations", "4", "--workers", "2",
+             "--out", "w.toml"],
+}  # fmt: skip
 
 
 def _start_study(tmp_path: Path, name: str) -> tuple[subprocess.Popen, set[int]]:
@@ -390,7 +394,7 @@ def _start_study(tmp_path: Path, name: str) -> tuple[subprocess.Popen, set[int]]
     raise AssertionError(f"{name} never started a worker")
 
 
-@pytest.mark.slow  # three studies started and killed: about a minute (CI's second step runs it)
+@pytest.mark.slow  # six studies started and killed: about two minutes (CI's second step runs it)
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
 @pytest.mark.parametrize("name", sorted(STUDIES))
 def test_sigkill_of_a_study_leaves_no_worker_alive(tmp_path, name):
@@ -430,12 +434,15 @@ def test_a_worker_ended_while_it_starts_a_child_leaves_no_traceback(tmp_path):
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
-def test_ctrl_c_of_a_calibration_prints_one_line_and_no_workers_traceback(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_of_a_calibration_prints_one_line_and_no_workers_traceback(tmp_path, stop):
+    # SIGTERM printed a worker's BrokenPipeError before
     proc, children = _start_study(tmp_path, "calibrate")
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(stop)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert proc.returncode == 128 + stop, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err and "Error" not in err, err
+    assert len([line for line in err.splitlines() if "interrupted" in line]) == 1, err
     assert not (tmp_path / "fit.toml").exists()
     time.sleep(2.0)
     assert [pid for pid in children if _alive(pid)] == []
@@ -538,3 +545,17 @@ def test_ctrl_c_inside_a_start_up_step_that_catches_every_exception_is_still_an_
     assert code == 130, err
     assert err.strip().splitlines()[-1].startswith("gyromj run: interrupted during start-up"), err
     assert "recording" not in err
+
+
+@pytest.mark.parametrize("after_s", [0.3, 1.5])
+def test_sigterm_of_any_command_is_one_line_and_exit_143(tmp_path, after_s):
+    # a command without a run loop of its own (linearize) died by the signal (exit -15) before
+    proc = subprocess.Popen([GYROMJ, "linearize", "battlefield"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_terminal_like)  # fmt: skip
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert [line for line in err.splitlines() if line.strip()] == ["gyromj linearize: interrupted by SIGTERM"] or (
+        "interrupted by SIGTERM while starting" in err
+    ), err

@@ -23,12 +23,34 @@ def main(argv: list[str] | None = None) -> int:
     """The ``gyromj`` command (:func:`gyromj.cli.parser.main`). Everything is imported here, inside the
     error boundary (this package's import is the console script's first step and imports nothing), so
     that Ctrl-C while the commands load is an interruption like any other."""
+    import signal
+
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous == signal.SIG_DFL:  # (a program that handles SIGTERM itself keeps its handler)
+        try:
+            signal.signal(signal.SIGTERM, _terminated)
+        except ValueError:  # called from a thread other than the main one: signals stay as they are
+            previous = None
     try:
-        from gyromj.cli.parser import main as run_command
-    except KeyboardInterrupt:
-        print("gyromj: interrupted by SIGINT while starting: nothing was done", file=sys.stderr)
-        return 130  # (gyromj.cli.common.EXIT_INTERRUPTED, not imported to say so)
-    return run_command(argv)
+        try:
+            from gyromj.cli.parser import main as run_command
+        except KeyboardInterrupt as exc:
+            name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+            print(f"gyromj: interrupted by {name} while starting: nothing was done", file=sys.stderr)
+            return 128 + (15 if name == "SIGTERM" else 2)  # (signal.SIGTERM, SIGINT: no enum imported here)
+        return run_command(argv)
+    finally:
+        if previous == signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, outside a run's own handling: an interruption like Ctrl-C (every ``except
+    KeyboardInterrupt`` cleans up for it: pools cancelled, temporary files removed), exit 143."""
+
+
+def _terminated(signum, frame):
+    raise Terminated
 
 
 def __getattr__(name: str):  # what the commands share, from gyromj.cli.common on first use

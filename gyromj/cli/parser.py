@@ -229,17 +229,15 @@ def main(argv: list[str] | None = None) -> int:
             _drop_standard_output(stdout)
         raise
     except ValueError as exc:  # ConfigError and every other bad-input error
-        if _caused_by_interrupt(exc):
-            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
-            return EXIT_INTERRUPTED
+        if (stopped := _caused_by_interrupt(exc)) is not None:
+            return _interrupted(command, stopped)
         print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except PhysicsError as exc:
         print(f"gyromj {command}: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
-    except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (start-up, imports)
-        print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a run's own handling (start-up, imports)
+        return _interrupted(command, exc)
     except BrokenPipeError:  # output piped into `head` and the like: the reader has what it wanted
         _drop_standard_output(stdout)
         return 0
@@ -256,9 +254,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except Exception as exc:
         # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
-        if _caused_by_interrupt(exc):
-            print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
-            return EXIT_INTERRUPTED
+        if (stopped := _caused_by_interrupt(exc)) is not None:
+            return _interrupted(command, stopped)
         if os.environ.get("GYROMJ_TRACEBACK"):
             raise
         print(f"gyromj {command}: internal error, please report it: {_fault(exc)} "
@@ -313,10 +310,21 @@ def _fault(exc: BaseException) -> str:
     return f"{type(exc).__name__}{where}" + (f": {text[:200]}" if text else "")
 
 
-def _caused_by_interrupt(exc: BaseException) -> bool:
+def _caused_by_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
     seen = exc.__cause__ or exc.__context__
     while seen is not None:
         if isinstance(seen, KeyboardInterrupt):
-            return True
+            return seen
         seen = seen.__cause__ or seen.__context__
-    return False
+    return None
+
+
+def _interrupted(command: str, exc: KeyboardInterrupt) -> int:
+    """One line and 128 + the signal: SIGTERM (gyromj.cli.Terminated) or Ctrl-C."""
+    from gyromj.cli import Terminated
+
+    if isinstance(exc, Terminated):
+        print(f"gyromj {command}: interrupted by SIGTERM", file=sys.stderr)
+        return 128 + 15
+    print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+    return EXIT_INTERRUPTED
