@@ -31,6 +31,11 @@ def summary_lines(summary: RunSummary) -> list[str]:
         )
         lines.append("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in peaks.torque_nm.items()))
     control = summary.part(ControlFigures)
+    if control is None:  # said, not left to guess: a scenario file without [control] runs so
+        lines.append(
+            "  control off (control.mode = 'none', the default of a scenario without a [control] section): the "
+            "correction motors apply nothing; --set control.mode=both for the paper's control"
+        )
     if control is not None:
         if control.mode == "feedforward":  # the programmed control alone: no LQR acts (its gains go unused)
             line = "  control feedforward only (programmed control, no LQR correction): "

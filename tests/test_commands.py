@@ -153,3 +153,14 @@ def test_help_gives_the_defaults_and_marks_what_is_required(capsys):
     assert refused.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("gyromj sweep: the following arguments are required: --grid") and "\n" not in err
+
+
+def test_a_scenario_without_a_control_section_says_its_control_is_off(tmp_path):
+    # it ran with control off and nothing said so (a newcomer's finding); the line names the default
+    mine = tmp_path / "mine.toml"
+    mine.write_text('name = "mine"\nduration = 0.02\n')
+    status, out, err = call(["run", str(mine), "--no-log"])
+    assert status == 0, err
+    assert "control off (control.mode = 'none', the default of a scenario without a [control] section)" in out
+    status, out, _ = call(["run", str(mine), "--no-log", "--set", "control.mode=both"])
+    assert status == 0 and "control off (control.mode" not in out
