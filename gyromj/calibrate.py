@@ -140,6 +140,16 @@ def unit(key: str) -> str:
     return field_info(key).json_schema_extra["unit"]
 
 
+# Significant digits of a fitted value as written: the search's own resolution is coarser (its tolerance
+# and the model's 15 % bounds), and more digits are only the round-off of products (0.30000000000000004)
+FIT_DIGITS = 6
+
+
+def _short(value: float) -> str:
+    """A fitted value as TOML and --set write it: FIT_DIGITS significant digits, no trailing round-off."""
+    return repr(float(f"{value:.{FIT_DIGITS}g}"))
+
+
 def overrides(values: dict[str, float], base, carried: dict[str, float]) -> list[str]:
     """--set overrides that give scenario ``base`` these PARAMETERS values. The carried masses move with
     the candidate's masses (linearly: a subtree mass is a sum)."""
@@ -156,14 +166,14 @@ def overrides(values: dict[str, float], base, carried: dict[str, float]) -> list
         body, name = b.key.split(".")
         v = float(values[b.key])
         if name == "mount_damping_ratio":
-            c = v * math.sqrt(values[f"{body}.mount_stiffness"] * carried[body])
-            out.append(f"{body}.mount_damping=[{c!r}, {c!r}, {c!r}, {c!r}]")
+            c = _short(v * math.sqrt(values[f"{body}.mount_stiffness"] * carried[body]))
+            out.append(f"{body}.mount_damping=[{c}, {c}, {c}, {c}]")
         elif name == "mount_stiffness":
-            out.append(f"{b.key}=[{v!r}, {v!r}, {v!r}, {v!r}]")
+            out.append(f"{b.key}=[{_short(v)}, {_short(v)}, {_short(v)}, {_short(v)}]")
         elif name == "platform_inertia_scale":
-            out.append(f"turret.platform_inertia=[{', '.join(repr(v * i) for i in PLATFORM_INERTIA)}]")
+            out.append(f"turret.platform_inertia=[{', '.join(_short(v * i) for i in PLATFORM_INERTIA)}]")
         else:
-            out.append(f"{b.key}={v!r}")
+            out.append(f"{b.key}={_short(v)}")
     return out
 
 
@@ -486,8 +496,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, argv: list[str]) -> int:
     """``gyromj calibrate``: the figures (and with --fit the search) on the parsed arguments; argv, the
     arguments as given, names the command in the header of the scenario --fit writes."""
+    import tomllib
+
     from gyromj.outputs import check_distinct, check_file, replacing, write_text
-    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load
+    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load, validate
     from gyromj.spectral import launcher_spectra
 
     if args.fit and not args.out:
@@ -546,6 +558,10 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
             args.polish,
         )
         found = overrides(values, objective.base, objective.carried)
+        # what follows is of the point as the file holds it (FIT_DIGITS digits), not of the search's floats
+        written = validate(tomllib.loads(scenario_toml(args.scenario, [*args.set, *found], "", "written")))
+        values = current_values(written, carried_masses(written))
+        cost = objective(_to_search(values))
         command = " ".join(["gyromj", "calibrate", *argv])
         header = (
             f"{s.name}, calibrated by `{command}`\n({args.generations} generation(s), population "
