@@ -187,13 +187,12 @@ class Pacer:
 
     def __init__(self, rate: float):
         self.rate = rate
-        self.start_wall = time.perf_counter()
+        self.start_wall: float | None = None
         self.start_sim = 0.0
 
-    def start(self, scene: Scene, data: mujoco.MjData) -> None:
-        self.start_wall, self.start_sim = time.perf_counter(), data.time
-
     def before_step(self, data: mujoco.MjData) -> None:
+        if self.start_wall is None:  # the clock starts with the first period, after every start-up hook
+            self.start_wall, self.start_sim = time.perf_counter(), data.time
         ahead = (data.time - self.start_sim) / self.rate - (time.perf_counter() - self.start_wall)
         if ahead > 1e-3:  # (sleeps shorter than a millisecond overshoot by more than they wait)
             time.sleep(ahead)
