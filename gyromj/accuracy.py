@@ -272,8 +272,11 @@ def _job(job: tuple[str, float, object]):
     return headline(h, arg)
 
 
-def study(ladder: Sequence[float], workers: int = 2) -> dict:
-    """Every measure at each timestep of the ladder and at the reference (a quarter of the smallest)."""
+def study(ladder: Sequence[float], workers: int = 2, show: bool = True) -> dict:
+    """Every measure at each timestep of the ladder and at the reference (a quarter of the smallest);
+    show: print the progress (runs done, time left) on standard error."""
+    from gyromj.progress import Progress
+
     ladder = sorted(ladder)
     reference = ladder[0] / 4
     jobs = []
@@ -284,8 +287,9 @@ def study(ladder: Sequence[float], workers: int = 2) -> dict:
     from gyromj.study import load_kernels
 
     load_kernels()  # here, once, before the workers: they load them from the cache
+    progress = Progress("accuracy", len(jobs), "runs", show=show)
     with LocalExecutor(workers) as pool:  # supervised: its workers die with this process
-        results = dict(zip(jobs, pool.map(_job, jobs)))
+        results = dict(zip(jobs, pool.map(_job, jobs, progress)))
     reference_figures = {}
     for key in HEADLINE_RUNS:
         reference_figures.update({f"{key}: {k}": v for k, v in results[("headline", reference, key)][0].items()})

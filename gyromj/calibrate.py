@@ -261,6 +261,7 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
     from scipy.optimize import differential_evolution, minimize
 
     from gyromj.executor import LocalExecutor
+    from gyromj.progress import eta_text
 
     objective = Objective(scenario, given, prior_weight)
     bounds = np.array(search_bounds())
@@ -269,8 +270,9 @@ def fit(scenario: str, given: list[str], generations: int, popsize: int, workers
     def progress(intermediate_result) -> None:  # one line a generation: a search takes minutes
         nonlocal generation
         generation += 1
+        elapsed = time.perf_counter() - started
         print(f"  generation {generation}/{generations}: best objective {intermediate_result.fun:.4g} "
-              f"({time.perf_counter() - started:.0f} s)", flush=True)  # fmt: skip
+              f"({elapsed:.0f} s{eta_text(elapsed, generation, generations)})", flush=True)  # fmt: skip
 
     # one supervised pool for the search and the polish: its workers die with this process and ignore
     # Ctrl-C (the parent's to handle), so an interruption prints no worker's traceback

@@ -178,7 +178,9 @@ def differences(x_lin: np.ndarray, x_nl: np.ndarray, t: np.ndarray, names: list[
     return {"total_rms_error_rel": total, "per_state": per_state}
 
 
-def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, Any]:
+def run_compare(s: Scenario, amplitudes: list[float], out: Path, show: bool = True) -> dict[str, Any]:
+    """The nonlinear scene against the engine's and the paper's linear models at each amplitude, open and
+    closed loop; show: print the progress on standard error."""
     from gyromj.compare_matrices import compare as compare_matrices
     from gyromj.compare_matrices import paper_configuration
     from gyromj.controllers.feedback import PlatformController
@@ -186,6 +188,7 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
     from gyromj.model import build
     from gyromj.paper_model import paper_model
     from gyromj.plots import plot_compare
+    from gyromj.progress import Progress
 
     out.mkdir(parents=True, exist_ok=True)
     level = build(comparison_scenario(s, 0.0, closed=True))
@@ -213,6 +216,7 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
     rms: dict[str, dict[str, float]] = {f"{m}_{loop}": {} for m in MODELS for loop in LOOPS}
     details: dict[str, Any] = {}
     trajectories: dict[str, Any] = {}
+    progress = Progress("compare", len(amplitudes) * len(LOOPS), "cases (amplitude, loop)", show=show)
     for amplitude in amplitudes:
         for loop in LOOPS:
             closed = loop == "closed_loop"
@@ -232,6 +236,7 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path) -> dict[str, An
                 details[f"{model}_{loop}@{amplitude!r}"] = figures
             trajectories[(amplitude, loop)] = (t, {"nonlinear": x_nl, **runs})
             write_mcap(out / f"compare-{loop}-{amplitude:g}.mcap", t, {"nonlinear": x_nl, **runs}, names, case)
+            progress(len(trajectories), f"amplitude {amplitude:g} rad, {loop.replace('_', ' ')}")
     trusted = []
     for a in sorted(amplitudes):  # the largest amplitude up to which every one is within 10 %
         value = rms["engine_closed_loop"][repr(a)]

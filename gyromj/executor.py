@@ -37,11 +37,16 @@ class LocalExecutor:
         with interrupts_held():  # a submit may start a worker process
             return self.pool.submit(fn, *args)
 
-    def map(self, fn: Callable, iterable) -> list:
+    def map(self, fn: Callable, iterable, progress: Callable[[int], None] | None = None) -> list:
         """[fn(x) for x in iterable] on the workers, in order (a drop-in for a pool's map: scipy's
-        ``workers=`` takes it)."""
+        ``workers=`` takes it); progress(n) told each time the first n results are in."""
         futures = [self.submit(fn, x) for x in iterable]
-        return [f.result() for f in futures]
+        results = []
+        for future in futures:
+            results.append(future.result())
+            if progress is not None:
+                progress(len(results))
+        return results
 
     def request_stop(self) -> None:
         """Ask the running tasks to stop early and cleanly (they poll it; their logs are closed)."""

@@ -164,3 +164,21 @@ def test_a_scenario_without_a_control_section_says_its_control_is_off(tmp_path):
     assert "control off (control.mode = 'none', the default of a scenario without a [control] section)" in out
     status, out, _ = call(["run", str(mine), "--no-log", "--set", "control.mode=both"])
     assert status == 0 and "control off (control.mode" not in out
+
+
+def test_progress_tells_the_time_left_at_the_pace_so_far(monkeypatch, capsys):
+    # the ETA of compare, accuracy and calibrate --fit: the mean time per step so far times the steps left
+    import gyromj.progress as progress
+
+    clock = iter([100.0, 106.0, 112.0, 130.0])
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: next(clock))
+    shown = progress.Progress("study", 3, "runs")
+    shown(1)
+    shown(2, "h = 1e-4 s")
+    shown(3)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [
+        "  study: 1/3 runs, 6 s, about 12 s left",  # 6 s for one: 2 x 6 s
+        "  study: 2/3 runs, 12 s, about 6 s left; h = 1e-4 s",
+        "  study: 3/3 runs, 30 s",
+    ]

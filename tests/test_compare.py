@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 
 import pytest
@@ -14,7 +16,10 @@ from gyromj.cli import EXIT_BAD_INPUT, main
 def compared(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
     args = ["compare", "release", "--amplitudes", "0.001,0.05", "--duration", "0.6", "--out", str(out / "figs")]
-    assert main([*args, "--summary-json", str(out / "s.json")]) == 0
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main([*args, "--summary-json", str(out / "s.json")]) == 0
+    (out / "stderr.txt").write_text(err.getvalue())  # (what the progress test reads)
     return out, json.loads((out / "s.json").read_text())
 
 
@@ -67,3 +72,12 @@ def test_bad_input(tmp_path, capsys):
     assert main(["compare", "bump", "--amplitudes", "0.01", "--out", str(tmp_path / "c")]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "fixed-base" in err and err.startswith("gyromj compare: scenario 'bump'")  # the command named once
+
+
+def test_compare_shows_its_progress_with_the_time_left(compared):
+    # a newcomer's finding: compare ran for a minute in silence. One line per case (2 amplitudes x 2
+    # loops), the time left from the first on, none after the last
+    out, _ = compared
+    lines = [line for line in (out / "stderr.txt").read_text().splitlines() if line.startswith("  compare: ")]
+    assert [line.split(",")[0] for line in lines] == [f"  compare: {i}/4 cases (amplitude" for i in range(1, 5)]
+    assert all("s left" in line for line in lines[:-1]) and "s left" not in lines[-1]

@@ -1,0 +1,40 @@
+"""A command's progress on standard error: how much of how many is done, the time so far and the time
+left at the pace so far (the ETA), for every command that runs longer than a few seconds.
+
+On a terminal the line is rewritten in place; elsewhere (a log file, CI) one line per step is printed.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+def eta_text(elapsed_s: float, done: int, total: int) -> str:
+    """', about N s left' at the mean pace of the steps done ('' before the first or after the last)."""
+    if done <= 0 or done >= total:
+        return ""
+    return f", about {elapsed_s / done * (total - done):.0f} s left"
+
+
+class Progress:
+    """``progress(done, note="")`` after each step of ``total``: prints ``label: done/total unit, N s,
+    about M s left; note``. show=False prints nothing (a worker, a quiet caller)."""
+
+    def __init__(self, label: str, total: int, unit: str = "", show: bool = True):
+        self.label, self.total, self.unit, self.show = label, total, unit, show
+        self.started = time.perf_counter()
+        self.tty = show and sys.stderr.isatty()
+
+    def __call__(self, done: int, note: str = "") -> None:
+        if not self.show:
+            return
+        elapsed = time.perf_counter() - self.started
+        unit = f" {self.unit}" if self.unit else ""
+        line = f"  {self.label}: {done}/{self.total}{unit}, {elapsed:.0f} s{eta_text(elapsed, done, self.total)}"
+        line += f"; {note}" if note else ""
+        if self.tty:
+            print("\r\x1b[K" + line, end="\n" if done >= self.total else "", file=sys.stderr, flush=True)
+        else:
+            print(line, file=sys.stderr, flush=True)
