@@ -188,8 +188,9 @@ def plot_isolation(curve: dict, title: str, path: Path, label: str = "closed loo
 
 
 def disturbance_rejection(lin, gains, freqs_hz: np.ndarray, base_joint: str, platform_joint: str) -> np.ndarray:
-    """|platform inertial rate / base rate| over freqs for a sinusoidal base rotation, closed loop with
-    the controller's inertial feedback (see closed_loop_with_base)."""
+    """The complex ratio platform inertial rate / base rate over freqs for a sinusoidal base rotation,
+    closed loop with the controller's inertial feedback (see closed_loop_with_base): its magnitude is the
+    rejection, its angle the platform's phase against the base [rad]."""
     from gyromj.controllers.linearize import closed_loop_with_base
 
     loop = closed_loop_with_base(lin, gains.K)
@@ -201,12 +202,13 @@ def disturbance_rejection(lin, gains, freqs_hz: np.ndarray, base_joint: str, pla
         jw = 2j * np.pi * f  # base rate r: angle r / jw, acceleration jw r
         g = loop["G_angle"][:, col] / jw + loop["G_rate"][:, col] + loop["G_acc"][:, col] * jw
         x = np.linalg.solve(jw * np.eye(n) - loop["A_cl"], g)
-        out.append(abs(x[row] + 1.0))  # inertial rate = joint rate + base rate
+        out.append(x[row] + 1.0)  # inertial rate = joint rate + base rate
     return np.array(out)
 
 
 def plot_disturbance_rejection(lin, gains, out_dir: Path) -> list[Path]:
-    """Per platform axis with a base motion, the closed-loop disturbance rejection in dB."""
+    """Per platform axis with a base motion, the closed-loop disturbance rejection as a Bode plot:
+    magnitude [dB] and phase [deg] against frequency."""
     out_dir.mkdir(parents=True, exist_ok=True)
     freqs = np.logspace(np.log10(0.1), np.log10(200.0), 400)
     base = lin.meta["disturbance_names"][: len(lin.meta["disturbance_names"]) // 3]
@@ -216,13 +218,16 @@ def plot_disturbance_rejection(lin, gains, out_dir: Path) -> list[Path]:
         platform_joint = {"pitch": "platform_pitch", "tilt": "platform_roll"}.get(axis)
         if platform_joint is None:
             continue
-        gain = disturbance_rejection(lin, gains, freqs, base_joint, platform_joint)
-        fig, ax = plt.subplots(figsize=(7, 4))
-        ax.semilogx(freqs, 20 * np.log10(gain))
-        ax.set_xlabel("frequency [Hz]")
-        ax.set_ylabel("platform rate / base rate [dB]")
-        ax.set_title(f"{base_joint} to {platform_joint} inertial rate, closed loop ({gains.design} LQR)")
-        ax.grid(True, which="both", alpha=0.3)
+        ratio = disturbance_rejection(lin, gains, freqs, base_joint, platform_joint)
+        fig, (magnitude, phase) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        magnitude.semilogx(freqs, 20 * np.log10(np.abs(ratio)))
+        magnitude.set_ylabel("magnitude [dB]")
+        magnitude.set_title(f"{base_joint} to {platform_joint} inertial rate, closed loop ({gains.design} LQR)")
+        phase.semilogx(freqs, np.degrees(np.unwrap(np.angle(ratio))))
+        phase.set_ylabel("phase against the base [deg]")
+        phase.set_xlabel("frequency [Hz]")
+        for ax in (magnitude, phase):
+            ax.grid(True, which="both", alpha=0.3)
         written.append(_save(fig, out_dir / f"rejection_{platform_joint}.png"))
     return written
 

@@ -279,3 +279,42 @@ def test_what_the_controller_decides_is_its_record_read_by_the_logs_and_the_stat
     quiet = build(scenario(name="bump"))
     (stabilisation,) = [p for p in assemble(quiet) if type(p).__name__ == "Stabilisation"]
     assert not np.any(stabilisation.control.reference) and not np.any(stabilisation.control.feedforward)
+
+
+def test_the_bode_plots_phase_is_the_time_domain_lag_of_the_closed_loop():
+    # linearize --bode drew the magnitude only (a newcomer's finding); its phase now comes from the same
+    # complex ratio. Reference: the linear closed loop integrated in time (scipy's lsim) under a base
+    # rate sin(wt) at 2 and 8 Hz; after the transient (the slowest closed-loop pole is -1.25 /s: 12 s,
+    # fitted over the last second), the platform's inertial rate is |H| sin(wt + arg H), by least squares.
+    from scipy.signal import lsim
+
+    from gyromj.controllers.feedback import load_weights
+    from gyromj.controllers.linearize import closed_loop_with_base, controlled_subsystem
+    from gyromj.controllers.lqr import design
+    from gyromj.model import build
+    from gyromj.plots import disturbance_rejection
+
+    scene = build(scenario(name="rest"))
+    lin = controlled_subsystem(scene)
+    q, r, _ = load_weights(scene)
+    gains = design(lin.A, lin.B, q, r, scene.scenario.sim.ctrl_dt, scene.scenario.control.design)
+    loop = closed_loop_with_base(lin, gains.K)
+    col = list(loop["base"]).index("pedestal_pitch")
+    row = lin.state_names.index("platform_pitch_rate")
+    n = loop["A_cl"].shape[0]
+    b = np.column_stack([loop["G_angle"][:, col], loop["G_rate"][:, col], loop["G_acc"][:, col]])
+    t = np.arange(0.0, 12.0, 5e-5)
+    late = t > 11.0
+    for f in (2.0, 8.0):
+        w = 2 * np.pi * f
+        h = disturbance_rejection(lin, gains, np.array([f]), "pedestal_pitch", "platform_pitch")[0]
+        rate = np.sin(w * t)
+        inputs = np.column_stack([-np.cos(w * t) / w, rate, w * np.cos(w * t)])  # angle, rate, acceleration
+        _, _, x = lsim((loop["A_cl"], b, np.eye(n), np.zeros((n, 3))), inputs, t)
+        y = x[late, row] + rate[late]
+        fit, *_ = np.linalg.lstsq(np.column_stack([np.sin(w * t[late]), np.cos(w * t[late])]), y, rcond=None)
+        measured = complex(fit[0], fit[1])  # a sin + b cos = |H| sin(wt + arg H): H = a + i b
+        # lsim's error is O((w dt)^2): measured 4e-5 in magnitude and 3e-4 rad in phase at 8 Hz
+        assert abs(measured) == pytest.approx(abs(h), rel=1e-3)
+        assert np.angle(measured) == pytest.approx(np.angle(h), abs=1e-3)
+    assert abs(np.angle(h)) > 0.1  # (a phase worth testing: 8 Hz lags the base by more than 0.1 rad)
