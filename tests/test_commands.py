@@ -182,3 +182,20 @@ def test_progress_tells_the_time_left_at_the_pace_so_far(monkeypatch, capsys):
         "  study: 2/3 runs, 12 s, about 6 s left; h = 1e-4 s",
         "  study: 3/3 runs, 30 s",
     ]
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="an X11 display name")
+def test_view_on_a_display_that_does_not_open_is_one_line(tmp_path):
+    # GLFW's raw warning, MuJoCo's "ERROR: could not initialize GLFW" and exit 1 before
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"} | {"DISPLAY": ":9876"}  # no server there
+    done = subprocess.run([sys.executable, "-m", "gyromj", "view", "bump"], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines() == [
+        "gyromj view: the display ':9876' cannot be opened (GLFW cannot initialise on it); check DISPLAY, or use "
+        "`gyromj run` for headless runs"
+    ]

@@ -72,9 +72,33 @@ def cmd_view(args: argparse.Namespace) -> int:
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("gyromj view: no display (DISPLAY is not set); use `gyromj run` for headless runs", file=sys.stderr)
         return EXIT_BAD_INPUT
+    s = load_scenario(args)
+    display = os.environ.get("WAYLAND_DISPLAY") or os.environ.get("DISPLAY")
+    if not _display_opens():  # MuJoCo's viewer would print GLFW's raw lines and exit 1
+        print(f"gyromj view: the display {display!r} cannot be opened (GLFW cannot initialise on it); check "
+              "DISPLAY, or use `gyromj run` for headless runs", file=sys.stderr)  # fmt: skip
+        return EXIT_BAD_INPUT
     import mujoco.viewer
 
-    s = load_scenario(args)
     scene = build(s)
     mujoco.viewer.launch(scene.model, scene.make_data())
     return 0
+
+
+def _display_opens() -> bool:
+    """Whether GLFW (MuJoCo's viewer's window library) initialises on this display; its warnings kept quiet."""
+    import warnings
+
+    try:
+        import glfw
+    except ImportError:  # no GLFW binding here: let the viewer say what it needs
+        return True
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            opened = bool(glfw.init())
+        except Exception:  # noqa: BLE001 - the binding raises its own GLFWError, or fails to load the library
+            return False
+        if opened:
+            glfw.terminate()
+        return opened
