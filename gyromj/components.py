@@ -128,8 +128,22 @@ class GyroDrift:
     of the run, per minute (the figure a gyroscope's drift is specified by). The world frame travels with
     the vehicle at constant speed without turning, so it is inertial."""
 
+    # A drift per minute from a shorter run extrapolates the nutation's wobble (194 Hz) more than 60-fold
+    SHORTEST_S = 1.0
+
     def __init__(self, scene: Scene):
         m = scene.model
+        s = scene.scenario
+        self.moved_by_design = ""  # why the axes turn by design, where they do: then no drift is measured
+        if s.control.mode != "none" and s.control.reference == "cone":
+            self.moved_by_design = (
+                "the platform is commanded along a cone (control.reference = 'cone'): the rotors' axes turn with it"
+            )
+        elif any(s.platform.initial_angles):
+            self.moved_by_design = (
+                "the platform starts away from its held attitude (platform.initial_angles): the rotors' axes "
+                "turn with it as it returns"
+            )
         self.names = [j for j in SPIN_JOINTS if scene.has_joint(j)]
         self.joints = [m.joint(j).id for j in self.names]
         self.start_axes: np.ndarray | None = None
@@ -143,7 +157,12 @@ class GyroDrift:
     def summary(self) -> GyroDriftFigures:
         d = self.data
         if self.start_axes is None or d is None or not self.joints or d.time <= self.start_time:
-            return GyroDriftFigures(None)
+            return GyroDriftFigures(None, "no rotor, or no simulated time")
+        if self.moved_by_design:
+            return GyroDriftFigures(None, self.moved_by_design)
+        if d.time - self.start_time < self.SHORTEST_S - 1e-9:
+            return GyroDriftFigures(None, f"the run is shorter than {self.SHORTEST_S:g} s: the nutation's wobble, "
+                                    "extrapolated to a minute, would read as drift")  # fmt: skip
         now = d.xaxis[self.joints]  # from the last step's kinematics
         cosines = np.clip((now * self.start_axes).sum(axis=1), -1.0, 1.0)
         angles = np.arctan2(np.linalg.norm(np.cross(self.start_axes, now), axis=1), cosines)

@@ -86,6 +86,8 @@ def summary_lines(summary: RunSummary) -> list[str]:
             "  rotor spin axes' drift in space [mrad/min]: "
             + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in drift.rad_per_min.items())
         )
+    elif drift is not None and drift.reason != "no rotor, or no simulated time":
+        lines.append(f"  rotor spin axes' drift in space: not measured ({drift.reason})")
     salvo = summary.part(SalvoFigures)
     if salvo is not None:
         for launch in salvo.launches:

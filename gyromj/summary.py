@@ -120,13 +120,15 @@ class PeakFigures(Part):
 @dataclass(frozen=True)
 class GyroDriftFigures(Part):
     """rad_per_min: each rotor's spin axis, the angle it turned through in space over the run divided by
-    the run's length [rad/min]; None without rotors or simulated time."""
+    the run's length [rad/min]; None, with its reason, without rotors or simulated time, on a run shorter
+    than a second, or where the platform is moved by design (a commanded cone, a start away from level)."""
 
     rad_per_min: Mapping[str, float] | None
+    reason: str = ""
 
     @property
     def unmeasured(self) -> Mapping[str, str]:
-        return {} if self.rad_per_min is not None else {"gyro_drift_rad_per_min": "no rotor, or no simulated time"}
+        return {} if self.rad_per_min is not None else {"gyro_drift_rad_per_min": self.reason or "not measured"}
 
     def to_dict(self) -> dict[str, Any]:
         return {"gyro_drift_rad_per_min": None if self.rad_per_min is None else dict(self.rad_per_min)}

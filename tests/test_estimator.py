@@ -306,3 +306,18 @@ def test_the_free_base_model_gives_the_full_scenes_inverse_dynamics(rate, accele
     free = realisable.qfrc_inverse[free_lay.motor_dofs]
     assert np.abs(full).max() > 1e-3  # the motion asks for torque: the comparison is not of zeros
     np.testing.assert_allclose(free, full, atol=1e-9)
+
+
+@pytest.mark.parametrize(("name", "overrides", "reason"), [
+    ("conical-scan", ["duration=1.0"], "commanded along a cone"),
+    ("release", ["duration=1.0"], "starts away from its held attitude"),
+    ("rest", ["duration=0.3"], "shorter than 1 s"),
+])  # fmt: skip
+def test_no_drift_is_reported_where_the_rotors_turn_by_design_or_the_run_is_too_short(name, overrides, reason):
+    # a conical scan's rotors turn with the platform by design: it read as 2e3 mrad/min of "drift"; a 0.3 s
+    # run's per-minute figure is its nutation's wobble x 200. Now null, with the reason (unmeasured is null)
+    from gyromj.study import run
+
+    summary = run(scenario(*overrides, name=name)).summary.to_dict()
+    assert summary["gyro_drift_rad_per_min"] is None
+    assert reason in summary["unmeasured"]["gyro_drift_rad_per_min"]
