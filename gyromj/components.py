@@ -31,7 +31,7 @@ import numpy as np
 
 from gyromj.compiled import bind, njit, warm_up_with
 from gyromj.controllers.record import ControlRecord
-from gyromj.model import Scene
+from gyromj.model import Scene, set_platform_attitude
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import Followers, RoadProfile, road_followers
 from gyromj.summary import GyroDriftFigures, Part, PeakFigures
@@ -96,8 +96,11 @@ class RoadDriver:
 class Peaks:
     """Running peaks of the summary's angles and torques (memory independent of the run's length).
 
-    Gimbal angles are absolute; the launcher's angles (vehicle, pedestal, turret) are measured from the
-    static equilibrium of the operating point, so that a peak is a vibration, not the static pose.
+    Each angle is measured from where the joint rests when the platform holds its attitude: the launcher's
+    (vehicle, pedestal, turret) from the static equilibrium of the operating point, the platform's gimbals
+    from the angles that hold it level on that static pose (not their null: a run at rest showed its
+    4.29 mrad of pitch as a peak), the gyros' gimbals from their null, where they rest. A peak is then a
+    motion, not the static pose.
     """
 
     def __init__(self, scene: Scene):
@@ -110,8 +113,13 @@ class Peaks:
         self.reference = np.zeros(len(self.joints))
 
     def start(self, scene: Scene, data: mujoco.MjData) -> None:
-        gimbal = set(PLATFORM_JOINTS) | set(GYRO_GIMBALS)
-        self.reference = np.array([0.0 if j in gimbal else data.qpos[a] for j, a in zip(self.joints, self.qadr)])
+        held = data.qpos.copy()
+        if all(scene.has_joint(j) for j in PLATFORM_JOINTS):  # the gimbal angles of the level platform
+            level = mujoco.MjData(scene.model)
+            level.qpos[:], level.mocap_pos[:], level.mocap_quat[:] = data.qpos, data.mocap_pos, data.mocap_quat
+            set_platform_attitude(scene.model, level, (0.0, 0.0, 0.0))
+            held = level.qpos
+        self.reference = np.array([0.0 if j in GYRO_GIMBALS else held[a] for j, a in zip(self.joints, self.qadr)])
 
     def after_step(self, data: mujoco.MjData) -> None:
         running_peaks(data.qpos, self.qadr, self.reference, self.angle, data.actuator_force, self.torque)

@@ -26,8 +26,8 @@ def summary_lines(summary: RunSummary) -> list[str]:
     peaks = summary.part(PeakFigures)
     if peaks is not None:
         lines.append(
-            "  peak joint angles [mrad] (gimbals from their null, launcher from its static equilibrium): "
-            + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in peaks.angle_rad.items())
+            "  peak joint angles [mrad] (platform from level, gyro gimbals from their null, launcher from its static "
+            "equilibrium): " + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in peaks.angle_rad.items())
         )
         lines.append("  peak torques [N m]: " + ", ".join(f"{k} {v:.3g}" for k, v in peaks.torque_nm.items()))
     control = summary.part(ControlFigures)

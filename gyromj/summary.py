@@ -106,8 +106,9 @@ class RunSummary:
 
 @dataclass(frozen=True)
 class PeakFigures(Part):
-    """Running peaks over the run. angle_rad: |joint angle| [rad] of each gimbal joint (absolute, relative
-    to its parent body) and of each launcher joint (from the static equilibrium); torque_nm: |applied
+    """Running peaks over the run. angle_rad: |joint angle - its rest| [rad] of each joint (relative to its
+    parent body): the platform's gimbals from the angles that hold it level on the static pose, the gyros'
+    gimbals from their null, the launcher's joints from the static equilibrium; torque_nm: |applied
     actuator force| [N m] of each actuator."""
 
     angle_rad: Mapping[str, float] = field(default_factory=dict)

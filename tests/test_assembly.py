@@ -32,6 +32,10 @@ MOVED_BY_FIXES = {
     "pedestal_rms_angle_rad", "platform_itae_rad_s2", "platform_peak_error_rad", "platform_rms_error_rad",
     "tracking_error_rel",
 }  # fmt: skip
+# Issue 27 measured the platform's peak angles from level, not from the gimbals' null (the static pose's
+# gimbal angles had read as a peak): recorded after it, this key is taken from there
+AFTER_PEAKS = Path(__file__).parent / "data" / "summaries-after-peaks-from-level"
+MOVED_BY_PEAKS = {"peak_angle_rad"}
 GYROMJ = str(Path(sys.executable).with_name("gyromj"))
 # Wall-clock figures differ from run to run; everything else is deterministic for a scenario and seed.
 WALL_CLOCK = {"wall_time_s", "realtime_factor"}
@@ -130,7 +134,8 @@ def tolerance_key(path: str) -> str:
 
 def golden(name: str) -> tuple[dict, dict[str, str]]:
     """A run's golden summary, (figures, changed): the first recording, with the figures the frame fixes
-    moved taken from their recording; ``changed`` says which keys became what since (``"null"``)."""
+    moved taken from their recording, and the peaks from theirs (measured from level since issue 27);
+    ``changed`` says which keys became what since (``"null"``)."""
     before = json.loads((BEFORE / f"{name}.json").read_text())
     changed = {}
     if name == "release":  # the initial weights never settle in 5 s: reported as its length before
@@ -146,6 +151,8 @@ def golden(name: str) -> tuple[dict, dict[str, str]]:
                 changed.update({key: "null", f"{key}_spread": "null", f"launcher_per_seed.0.{key}": "null"})
     recorded = json.loads((AFTER_FIXES / f"{name}.json").read_text())
     moved = {key: recorded[key] for key in MOVED_BY_FIXES if key in before}
+    peaks = json.loads((AFTER_PEAKS / f"{name}.json").read_text())
+    moved.update({key: peaks[key] for key in MOVED_BY_PEAKS if key in before})
     return {**before, **moved}, changed
 
 

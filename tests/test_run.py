@@ -160,3 +160,25 @@ def test_a_paced_run_keeps_to_its_rate_of_simulated_time(tmp_path):
     argv = ["run", "bump", "--duration", "0.3", "--live", "--live-port", str(port), "--out", str(tmp_path / "l.mcap")]
     assert main([*argv, "--summary-json", str(out)]) == 0
     assert json.loads(out.read_text())["wall_time_s"] >= 0.3 - period - 1e-3
+
+
+def test_peak_platform_angles_are_measured_from_level():
+    # A run at rest showed 4.29 mrad of platform pitch as its "peak": the gimbal angle that holds the platform
+    # level on the launcher's static pose (the pedestal's sag). The peaks are of the motion from level now:
+    # at rest, round-off of a platform that does not move; released from 35 mrad on a fixed base (where
+    # the gimbal angles are the z-y-x Euler angles), the release itself (the loop does not overshoot it).
+    from gyromj.model import build
+    from gyromj.names import PLATFORM_JOINTS
+    from gyromj.study import run
+
+    rest = scenario("duration=0.3", name="rest")
+    scene = build(rest)
+    held = [scene.make_data().joint(j).qpos[0] for j in PLATFORM_JOINTS]
+    assert max(abs(a) for a in held) > 1e-3  # the static pose's gimbal angles: what the peak showed before
+    peaks = run(rest, scene=scene).summary.to_dict()["peak_angle_rad"]
+    assert max(peaks[j] for j in PLATFORM_JOINTS) < 1e-6  # the platform holds level: measured 1.4e-9 rad
+    release = scenario("duration=0.5", name="release")
+    peaks = run(release).summary.to_dict()["peak_angle_rad"]
+    for joint, start in zip(("platform_yaw", "platform_pitch", "platform_roll"), release.platform.initial_angles):
+        # the initial displacement is the peak, read after the first step, which has moved it by 6.5e-6 of it
+        assert peaks[joint] == pytest.approx(start, rel=1e-4), joint
