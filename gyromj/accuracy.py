@@ -449,6 +449,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """``gyromj accuracy``: the study on the parsed arguments, its table printed (0, or ValueError on bad input)."""
     from gyromj.outputs import check_folder, replacing_folder
+    from gyromj.progress import note
 
     ladder = parse_ladder(args.ladder)
     if args.workers < 1:
@@ -459,7 +460,7 @@ def run(args: argparse.Namespace) -> int:
     result["wall_s"] = time.perf_counter() - start
     print(table(result))
     if out is not None:
-        with replacing_folder(out, args.force) as folder:
+        with replacing_folder(out, args.force, tell=note) as folder:
             (folder / "accuracy.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
             figure(result, folder / "accuracy.png")
         print(f"wrote {out / 'accuracy.json'} and {out / 'accuracy.png'}")

@@ -265,11 +265,23 @@ def _move_into(new: Path, folder: Path) -> None:
     _sync(folder)
 
 
+def _others(folder: Path, written: list[Path]) -> str:
+    """What a folder holds beside a command's files, as a sentence ('' when nothing)."""
+    mine = {folder / p for p in written}
+    others = sorted(p.relative_to(folder) for p in folder.rglob("*") if not p.is_dir() and p not in mine)
+    if not others:
+        return ""
+    named = ", ".join(str(p) for p in others[:3]) + (", ..." if len(others) > 3 else "")
+    return (f"{folder}: also holds {len(others)} file{'s' if len(others) > 1 else ''} this command did not write, "
+            f"kept as they were ({named})")  # fmt: skip
+
+
 @contextlib.contextmanager
-def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
+def replacing_folder(path: Path, force: bool = False, tell: Callable[[str], object] | None = None) -> Iterator[Path]:
     """Yield a temporary folder beside ``path`` to fill; on success it becomes ``path``, or, when ``path``
     exists (then only with force), its files are moved into it, replacing the files of the same names
-    and no other (a file the command did not write there is never removed); on failure it is removed."""
+    and no other (a file the command did not write there is never removed; tell(message), if given, is
+    told of them, so that old files are not taken for new ones); on failure it is removed."""
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     shutil.rmtree(temporary, ignore_errors=True)
@@ -279,8 +291,11 @@ def replacing_folder(path: Path, force: bool = False) -> Iterator[Path]:
         if path.exists():
             if not force:
                 raise Appeared(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
+            written = [p.relative_to(temporary) for p in temporary.rglob("*") if not p.is_dir()]
             _move_into(temporary, path)
             shutil.rmtree(temporary)  # empty folders by now
+            if tell is not None and (others := _others(path, written)):
+                tell(others)
         else:
             for sub in [temporary, *(p for p in temporary.rglob("*") if not p.is_dir())]:
                 _sync(sub)

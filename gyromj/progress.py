@@ -1,4 +1,4 @@
-"""A command's progress on standard error: how much of how many is done, the time so far and the time
+"""A command's progress and remarks on standard error: how much of how many is done, the time so far and the time
 left at the pace so far (the ETA), for every command that runs longer than a few seconds.
 
 On a terminal the line is rewritten in place; elsewhere (a log file, CI) one line per step is printed.
@@ -38,3 +38,8 @@ class Progress:
             print("\r\x1b[K" + line, end="\n" if done >= self.total else "", file=sys.stderr, flush=True)
         else:
             print(line, file=sys.stderr, flush=True)
+
+
+def note(text: str) -> None:
+    """A remark of a command on standard error, indented as the commands' own lines are."""
+    print(f"  {text}", file=sys.stderr, flush=True)

@@ -362,11 +362,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """``gyromj reproduce``: every study into args.out, the report written (0, or ValueError on bad input)."""
     from gyromj.outputs import check_folder, replacing_folder
+    from gyromj.progress import note
 
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     out = check_folder(Path(args.out), "--out", args.force).resolve()
-    with replacing_folder(out, args.force) as folder:
+    with replacing_folder(out, args.force, tell=note) as folder:
         report = reproduce(folder, quick=args.quick, workers=args.workers)
         for text in [report, *folder.glob("summaries/*.json"), *folder.glob("console/*.txt")]:  # paths as they will be
             text.write_text(text.read_text().replace(str(folder.resolve()), str(out)))

@@ -111,7 +111,12 @@ def test_a_folder_output_with_force_keeps_every_file_it_did_not_write(tmp_path, 
     log = folder / "run.mcap"  # the input log, lying in the output folder
     assert main(["run", "rest", *QUICK, "--out", str(log)]) == 0
     (folder / "notes.txt").write_text("the user's notes")
+    capsys.readouterr()
     assert main(["plot", str(log), "--out", str(folder), "--force"]) == 0
+    # and says what else the folder holds, so that an old file is not taken for a new one (silent before)
+    assert "also holds 2 files this command did not write, kept as they were (notes.txt, run.mcap)" in (
+        capsys.readouterr().err
+    )
     assert main(["linearize", "--bode", str(folder), "--force"]) == 0
     assert (folder / "notes.txt").read_text() == "the user's notes" and scan(log).closed
     written = sorted(p for p in folder.iterdir() if p.suffix == ".png")

@@ -43,11 +43,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from gyromj.logread import scan
     from gyromj.outputs import replacing_folder
     from gyromj.plots import plot_log
+    from gyromj.progress import note
 
     log = Path(args.log)
     out = output_folder(args.out, "--out", args)
     scan(log)  # fails early and clearly on a file that is not MCAP
-    with replacing_folder(out, args.force) as folder:
+    with replacing_folder(out, args.force, tell=note) as folder:
         written = plot_log(log, folder)
     for path in written:
         print(out / path.name)

@@ -68,8 +68,9 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     if bode is not None:
         from gyromj.outputs import replacing_folder
         from gyromj.plots import plot_disturbance_rejection
+        from gyromj.progress import note
 
-        with replacing_folder(bode, args.force) as folder:
+        with replacing_folder(bode, args.force, tell=note) as folder:
             written = plot_disturbance_rejection(lin, gains, folder)
         for path in written:
             print(bode / path.name)
@@ -93,8 +94,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         what = "factors of the excitation" if high == 5.0 else "initial displacements in rad"
         raise ValueError(f"--amplitudes must be {what} in (0, {high:g}], got {args.amplitudes!r}")
     from gyromj.outputs import replacing_folder
+    from gyromj.progress import note
 
-    with replacing_folder(out, args.force) as folder:
+    with replacing_folder(out, args.force, tell=note) as folder:
         summary = run_compare(s, amplitudes, folder)
     summary["figures"] = [str(out / Path(p).name) for p in summary["figures"]]
     unit = "x" if s.excitation.kind == "pedestal" else " rad"

@@ -82,8 +82,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--magnify", type=float, metavar="X",
                    help="magnification of the platform's and gimbals' deviations in the log's close-up twin "
                         "(default 100: 1 mrad shows as 0.1 rad)")  # fmt: skip
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (overrides the scenario)")
-    p.add_argument("--seed", type=int, metavar="N", help="seed (overrides the scenario)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=int, metavar="N",
+                   help="seed of the road and the sensors' noise (default: the scenario's)")  # fmt: skip
     p.add_argument("--summary-json", metavar="FILE", help="write the summary figures to FILE as JSON")
     p.add_argument(
         "--record-pedestal", metavar="FILE.npz", help="record the pedestal's inertial motion (for excitation.source)"
@@ -107,7 +108,8 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="search LQR weights on simulated runs, from the paper's initial ones")
     p.add_argument("scenario", help="bundled scenario name or path of a .toml file (a search runs it many times)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time of each evaluation [s]")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="simulated time of each evaluation [s] (default: the scenario's)")  # fmt: skip
     p.add_argument("--seeds", default="0", metavar="N,N", help="training seeds (default 0)")
     p.add_argument("--evaluations", type=int, default=60, metavar="N", help="most evaluations (default 60)")
     p.add_argument("--out", metavar="FILE", help="weights file to write (default SCENARIO.weights.toml)")
@@ -166,11 +168,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=None)  # main() hands its arguments to studies.cmd_reproduce
 
     p = sub.add_parser("info", help="summary of an MCAP log: duration, topics, counts, scenario, closed or not")
-    p.add_argument("log", metavar="FILE.mcap")
+    p.add_argument("log", metavar="FILE.mcap", help="a log gyromj wrote (a killed run's FILE.mcap.partial too)")
     p.set_defaults(func=inspection.cmd_info)
 
     p = sub.add_parser("plot", help="PNG figures of an MCAP log")
-    p.add_argument("log", metavar="FILE.mcap")
+    p.add_argument("log", metavar="FILE.mcap", help="a run's log (gyromj run --out; a killed run's .partial too)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files (created)")
     p.add_argument("--force", action="store_true", help=FORCE_INTO_FOLDER)
     p.set_defaults(func=inspection.cmd_plot)
