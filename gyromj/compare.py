@@ -259,7 +259,7 @@ def write_mcap(path: Path, t: np.ndarray, runs: dict[str, np.ndarray], names: li
     """One file, one topic per model (/nonlinear/state, /engine/state, /paper/state), JSON messages."""
     from mcap.writer import Writer
 
-    from gyromj.mcaplog import EPOCH_NS
+    from gyromj.mcaplog import EPOCH_NS, run_metadata
 
     schema = {"type": "object", "properties": {n: {"type": "number"} for n in names}}
     with path.open("wb") as f:
@@ -276,6 +276,8 @@ def write_mcap(path: Path, t: np.ndarray, runs: dict[str, np.ndarray], names: li
             for model, x in runs.items():
                 data = json.dumps({n: float(v) for n, v in zip(names, x[k])}).encode()
                 writer.add_message(channel_id=channels[model], log_time=stamp, publish_time=stamp, data=data)
+        for name, record in run_metadata(s).items():  # the provenance every gyromj log carries
+            writer.add_metadata(name, record)
         writer.add_metadata(
             "gyromj.compare", {"scenario": s.name, "initial_angles": json.dumps(s.platform.initial_angles)}
         )

@@ -55,6 +55,7 @@ from gyromj.outputs import (
     publish,
 )
 from gyromj.protolayout import MessageLayout, file_descriptor_set, timestamp_field
+from gyromj.scenario import Scenario
 from gyromj.signals import TOPICS, Signals
 from gyromj.summary import LogRecord, RunSummary
 from gyromj.supervise import die_with_parent, ignore_interrupts, interruptible, interrupts_held
@@ -212,6 +213,26 @@ class LogOptions:
     companions: bool = False
 
 
+def run_metadata(s: Scenario, extra: dict[str, str] | None = None) -> dict[str, dict[str, str]]:
+    """The metadata every gyromj log carries (``gyromj info`` reads it): the run's provenance (scenario, seed,
+    versions, commit, clock and steps) under METADATA_RUN, with ``extra`` entries, and the scenario's
+    parameters under METADATA_PARAMETERS, each as JSON text."""
+    run = {
+        "scenario": s.name,
+        "seed": str(s.seed),
+        "gyromj_version": importlib_metadata.version("gyromj"),
+        "mujoco_version": mujoco.__version__,
+        "foxglove_sdk_version": importlib_metadata.version("foxglove-sdk"),
+        "git_commit": git_commit(),
+        "python": host.python_version(),
+        "epoch_ns": str(EPOCH_NS),
+        "sim_timestep_s": repr(s.sim.timestep),
+        "ctrl_dt_s": repr(s.sim.ctrl_dt),
+        **(extra or {}),
+    }
+    return {METADATA_RUN: run, METADATA_PARAMETERS: {k: json.dumps(v) for k, v in s.flat().items()}}
+
+
 class McapLog:
     """A run component that streams the run into an MCAP file (and, with live, to Foxglove).
 
@@ -337,22 +358,12 @@ class McapLog:
 
     def _metadata(self) -> dict[str, dict[str, str]]:
         s = self.scene.scenario
-        run = {
-            "scenario": s.name,
-            "seed": str(s.seed),
-            "gyromj_version": importlib_metadata.version("gyromj"),
-            "mujoco_version": mujoco.__version__,
-            "foxglove_sdk_version": importlib_metadata.version("foxglove-sdk"),
-            "git_commit": git_commit(),
-            "python": host.python_version(),
-            "epoch_ns": str(EPOCH_NS),
-            "sim_timestep_s": repr(s.sim.timestep),
-            "ctrl_dt_s": repr(s.sim.ctrl_dt),
+        rates = {
             "signal_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.signal_every)),
             "tf_rate_hz": repr(1.0 / (s.sim.ctrl_dt * self.tf_every)),
             "magnification": repr(self.magnification),
         }
-        return {METADATA_RUN: run, METADATA_PARAMETERS: {k: json.dumps(v) for k, v in s.flat().items()}}
+        return run_metadata(s, rates)
 
     def _attachments(self, scenario_source: str) -> list[tuple[str, str, bytes]]:
         with quiet_empty_prefix():

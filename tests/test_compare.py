@@ -52,9 +52,12 @@ def test_summary_has_the_stable_keys(compared):
     assert set(state) == {"rms_error_rel", "peak_error_rel", "rms_error", "first_exceeds_10pct_s"}
 
 
-def test_one_mcap_per_case_with_a_topic_per_model(compared):
+def test_one_mcap_per_case_with_a_topic_per_model(compared, capsys):
     out, summary = compared
     path = out / "figs" / "compare-closed_loop-0.001.mcap"
+    # with the provenance every gyromj log carries: info said "scenario ?" of a comparison log before
+    assert main(["info", str(path)]) == 0
+    assert "scenario   release, seed 0, control.mode both" in capsys.readouterr().out
     with path.open("rb") as f:
         reader = make_reader(f)
         topics = {c.topic for c in reader.get_summary().channels.values()}
