@@ -37,3 +37,9 @@ class OutputWriteError(OSError):
 class ArgumentTypeError(TypeError):
     """A Python API argument of the wrong type: the message names the argument, the type it must have
     and what it got (gyromj.arguments)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, outside a run's own handling (the command line raises it): an interruption like Ctrl-C, so
+    that every ``except KeyboardInterrupt`` cleans up for it (pools cancelled, temporary files removed);
+    exit 143."""

@@ -25,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     that Ctrl-C while the commands load is an interruption like any other."""
     import signal
 
+    global _Terminated
+    from gyromj.errors import Terminated as _Terminated  # before the handler can need it (no import in a handler)
+
     previous = signal.getsignal(signal.SIGTERM)
     if previous == signal.SIG_DFL:  # (a program that handles SIGTERM itself keeps its handler)
         try:
@@ -35,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             from gyromj.cli.parser import main as run_command
         except KeyboardInterrupt as exc:
-            name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+            name = "SIGTERM" if isinstance(exc, _Terminated) else "SIGINT"
             print(f"gyromj: interrupted by {name} while starting: nothing was done", file=sys.stderr)
             return 128 + (15 if name == "SIGTERM" else 2)  # (signal.SIGTERM, SIGINT: no enum imported here)
         return run_command(argv)
@@ -44,13 +47,8 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, outside a run's own handling: an interruption like Ctrl-C (every ``except
-    KeyboardInterrupt`` cleans up for it: pools cancelled, temporary files removed), exit 143."""
-
-
 def _terminated(signum, frame):
-    raise Terminated
+    raise _Terminated
 
 
 def __getattr__(name: str):  # what the commands share, from gyromj.cli.common on first use

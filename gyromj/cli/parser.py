@@ -322,8 +322,8 @@ def _caused_by_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
 
 
 def _interrupted(command: str, exc: KeyboardInterrupt) -> int:
-    """One line and 128 + the signal: SIGTERM (gyromj.cli.Terminated) or Ctrl-C."""
-    from gyromj.cli import Terminated
+    """One line and 128 + the signal: SIGTERM (gyromj.errors.Terminated) or Ctrl-C."""
+    from gyromj.errors import Terminated
 
     if isinstance(exc, Terminated):
         print(f"gyromj {command}: interrupted by SIGTERM", file=sys.stderr)
