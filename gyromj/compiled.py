@@ -16,6 +16,7 @@ read-only, or ``NUMBA_CACHE_DIR``; with none writable, compiled in each process,
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Callable
@@ -36,15 +37,58 @@ WARMED: tuple = ()  # the kernels warm_up loaded (filled by it)
 
 def njit(fn):
     """numba.njit(fn), cached on disk where a folder can be written (numba refuses cache=True where none
-    can: a read-only install and home), else compiled in each process."""
+    can: a read-only install and home), else compiled in each process. A cache file that cannot be read
+    (damaged, truncated, another program's) is compiled again and rewritten (:class:`RepairingCache`)."""
     global _no_cache_said
     try:
-        return numba.njit(cache=True)(fn)
+        kernel = numba.njit(cache=True)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         if not _no_cache_said:
             print(NO_CACHE, file=sys.stderr)
             _no_cache_said = True
         return numba.njit(fn)
+    if getattr(kernel, "_cache", None) is not None:
+        kernel._cache = RepairingCache(kernel._cache)
+    return kernel
+
+
+BAD_CACHE = "gyromj: a compiled kernel's cache file could not be read ({reason}): it is compiled again and rewritten"
+_bad_cache_said = False
+
+
+class RepairingCache:
+    """numba's on-disk cache of one kernel, where a file it cannot read is not a failure of the run: the
+    kernel's index is emptied (numba's own flush), so the kernel is compiled and saved afresh; said once
+    on stderr. numba's cache raised the unpickler's error from deep inside the first call before."""
+
+    def __init__(self, cache):
+        self._cache = cache
+
+    def _repair(self, exc: Exception) -> None:
+        global _bad_cache_said
+        with contextlib.suppress(Exception):  # an index that cannot even be rewritten: compiled in memory
+            self._cache.flush()
+        if not _bad_cache_said and not in_worker():
+            print(BAD_CACHE.format(reason=f"{type(exc).__name__}: {exc}"[:120]), file=sys.stderr)
+            _bad_cache_said = True
+
+    def load_overload(self, sig, target_context):
+        try:
+            return self._cache.load_overload(sig, target_context)
+        except Exception as exc:  # noqa: BLE001 - pickle's errors, EOFError, a foreign file's anything
+            self._repair(exc)
+            return None  # numba compiles it, and saves it through save_overload
+
+    def save_overload(self, sig, data):
+        try:
+            return self._cache.save_overload(sig, data)
+        except Exception as exc:  # noqa: BLE001 - an index unreadable on saving: emptied, saved once more
+            self._repair(exc)
+            with contextlib.suppress(Exception):
+                self._cache.save_overload(sig, data)
+
+    def __getattr__(self, name: str):
+        return getattr(self._cache, name)
 
 
 def warm_up_with(make_args: Callable[[], tuple]):

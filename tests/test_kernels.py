@@ -178,3 +178,27 @@ def test_a_first_run_says_once_that_it_compiles_though_its_companion_compiles_to
     assert run.returncode == 0, run.stderr
     assert "companion runs in parallel: control-off" in run.stderr  # the worker did run
     assert run.stderr.count("compiling the control period's kernels") == 1, run.stderr
+
+
+@pytest.mark.slow  # compiles the kernels three times over (about 30 s; CI's second step runs it)
+@pytest.mark.parametrize("damage", ["random bytes", "empty"])
+def test_a_damaged_kernel_cache_is_compiled_again_not_a_failure(tmp_path, damage):
+    # A cache file overwritten or truncated (a full disk, another program) made numba's unpickler fail from
+    # deep inside the first call (UnpicklingError, EOFError: exit 1). Now the kernel is compiled again, said
+    # once, and the cache rewritten: the next run loads it, silently.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    command = [str(Path(sys.executable).with_name("gyromj")), "run", "bump", "--duration", "0.01", "--no-log"]
+
+    def run() -> subprocess.CompletedProcess:
+        return subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+
+    assert run().returncode == 0
+    files = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
+    assert files
+    for path in files:
+        path.write_bytes(os.urandom(200) if damage == "random bytes" else b"")
+    damaged = run()
+    assert damaged.returncode == 0, damaged.stderr
+    assert damaged.stderr.count("cache file could not be read") == 1, damaged.stderr
+    again = run()
+    assert again.returncode == 0 and "cache file could not be read" not in again.stderr, again.stderr
