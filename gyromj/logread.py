@@ -100,7 +100,7 @@ def scan(path: Path, topics: set[str] | None = None, on_message=None) -> LogInfo
     return info
 
 
-def _decoded(record: Any) -> dict[str, Any]:
+def decoded(record: Any) -> dict[str, Any]:
     """A metadata record's values as gyromj wrote them (JSON text); a value that is not JSON stays text, and
     a record that is not a mapping (a crafted file) reads as empty."""
     if not isinstance(record, dict):
@@ -114,8 +114,8 @@ def _decoded(record: Any) -> dict[str, Any]:
     return out
 
 
-def _number(value: Any) -> float | None:
-    """A finite or infinite number, or None for anything else (a crafted log's text, a list)."""
+def number(value: Any) -> float | None:
+    """A finite or infinite number, or None for anything else (a crafted log's text, a list, a bool)."""
     if isinstance(value, bool):
         return None
     try:
@@ -124,7 +124,7 @@ def _number(value: Any) -> float | None:
         return None
 
 
-def _shown(value: Any, limit: int = 240) -> str:
+def shown(value: Any, limit: int = 240) -> str:
     """A metadata value as text, cut to a line (a crafted log's may be huge)."""
     text = value if isinstance(value, str) else repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -135,16 +135,16 @@ def describe(info: LogInfo) -> str:
     raised on: the file may come from another program."""
     run = info.metadata.get(METADATA_RUN, {})
     run = run if isinstance(run, dict) else {}
-    parameters = _decoded(info.metadata.get(METADATA_PARAMETERS, {}))
-    summary = _decoded(info.metadata.get(METADATA_SUMMARY, {}))
+    parameters = decoded(info.metadata.get(METADATA_PARAMETERS, {}))
+    summary = decoded(info.metadata.get(METADATA_SUMMARY, {}))
 
     def got(mapping: dict[str, Any], key: str) -> str:
-        return _shown(mapping[key]) if key in mapping else "?"
+        return shown(mapping[key]) if key in mapping else "?"
 
     lines = [f"file       {info.path}"]
     lines.append("closed     yes" if info.closed else f"closed     NO: {info.stop_reason}")
     if info.first_ns is not None:
-        simulated = _number(summary.get("sim_time_s"))
+        simulated = number(summary.get("sim_time_s"))
         simulated_text = f"; the run simulated {simulated:.3f} s" if simulated is not None else ""
         lines.append(
             f"duration   {info.duration_s:.3f} s of messages (simulated t = {(info.first_ns - EPOCH_NS) / 1e9:.3f} "
@@ -158,13 +158,13 @@ def describe(info: LogInfo) -> str:
         f"versions   gyromj {got(run, 'gyromj_version')}, MuJoCo {got(run, 'mujoco_version')}, "
         f"commit {got(run, 'git_commit')}"
     )
-    signal_hz, tf_hz, ctrl_dt = (_number(run.get(k)) for k in ("signal_rate_hz", "tf_rate_hz", "ctrl_dt_s"))
+    signal_hz, tf_hz, ctrl_dt = (number(run.get(k)) for k in ("signal_rate_hz", "tf_rate_hz", "ctrl_dt_s"))
     if signal_hz is not None:
         rates = f"signals {signal_hz:g} Hz, transforms {tf_hz if tf_hz is not None else float('nan'):g} Hz"
-        magnification = _number(run.get("magnification"))
+        magnification = number(run.get("magnification"))
         if magnification is not None:
             rates += f", magnified twin x{magnification:g}"
-        step_s = _number(run.get("sim_timestep_s"))
+        step_s = number(run.get("sim_timestep_s"))
         step = f", physics step {step_s * 1e3:.4g} ms" if step_s is not None else ""
         period = f"control period {ctrl_dt * 1e3:g} ms" if ctrl_dt is not None else "control period ?"
         lines.append(f"rates      {rates} ({period}{step})")
@@ -174,10 +174,10 @@ def describe(info: LogInfo) -> str:
     if info.attachments:
         lines.append("attached   " + ", ".join(sorted(info.attachments)))
     if summary:
-        shown = {k: summary[k] for k in ("sim_time_s", "wall_time_s", "interrupted") if k in summary}
+        headline = {k: summary[k] for k in ("sim_time_s", "wall_time_s", "interrupted") if k in summary}
         lines.append(
             "summary    "
-            + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {_shown(v)}" for k, v in shown.items())
+            + ", ".join(f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {shown(v)}" for k, v in headline.items())
         )
         lines += _results(summary)
     return "\n".join(lines)
@@ -192,11 +192,13 @@ def _results(values: dict[str, Any]) -> list[str]:
     def figure(key: str, show) -> str:
         value = values.get(key)
         if value is None:
-            return f"not measured ({_shown(why.get(key, 'not in this log'))})"
+            return f"not measured ({shown(why.get(key, 'not in this log'))})"
+        if isinstance(value, bool | str):  # (True would print as 1e3 mrad)
+            return f"{shown(value)} (not a figure gyromj writes)"
         try:
             return show(value)
         except (TypeError, ValueError, AttributeError):
-            return f"{_shown(value)} (not a figure gyromj writes)"
+            return f"{shown(value)} (not a figure gyromj writes)"
 
     out = []
     if "platform_rms_error_rad" in values:

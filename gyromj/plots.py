@@ -19,12 +19,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import json  # noqa: E402
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gyromj.logread import read_series  # noqa: E402
+from gyromj.logread import decoded, number, read_series, shown  # noqa: E402
 from gyromj.mcaplog import METADATA_SUMMARY  # noqa: E402
 from gyromj.names import CORRECTION_MOTORS  # noqa: E402
 
@@ -76,9 +75,12 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     missing = [t for t in TOPICS if t not in series]
     if missing:
         raise ValueError(f"{log}: no messages on {', '.join(missing)}; is it a gyromj log?")
+    # the log's metadata as written, any value in an unexpected form (another program's log) left out
     run = info.metadata.get("gyromj.run", {})
-    rate = f", sampled at {float(run['signal_rate_hz']):g} Hz" if "signal_rate_hz" in run else ""
-    title = f"{run.get('scenario', log.stem)}{rate}" + ("" if info.closed else " (log not closed)")
+    run = run if isinstance(run, dict) else {}
+    hz = number(run.get("signal_rate_hz"))
+    rate = f", sampled at {hz:g} Hz" if hz is not None else ""
+    title = f"{shown(run.get('scenario', log.stem), 60)}{rate}" + ("" if info.closed else " (log not closed)")
     written = []
 
     p = series["/platform/state"]
@@ -130,7 +132,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     ax[0].set_title(f"{title}: correction moments")
     written.append(_save(fig, out_dir / "correction_moments.png"))
 
-    summary = {k: json.loads(v) for k, v in info.metadata.get(METADATA_SUMMARY, {}).items()}
+    summary = decoded(info.metadata.get(METADATA_SUMMARY, {}))
     launcher = series["/launcher/state"]
     moves = any(np.any(launcher[f"{b}.{a}_acc"]) for b in ("pedestal", "turret") for a in ("pitch", "tilt"))
     if moves:  # a fixed base has no launcher motion to draw
@@ -140,8 +142,8 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
                 values = launcher[f"{body}.{axis}_acc"]
                 _trace(ax[row, col], launcher["t"], values, lw=0.6)
                 key = f"sigma_accel_{body}_{axis}_rad_s2"
-                if summary.get(key) is not None:  # the run's own figure (gyromj.statistics)
-                    label = f"run's σ = {summary[key]:.3g} rad/s² (body axes, filtered, launch window)"
+                if number(summary.get(key)) is not None:  # the run's own figure (gyromj.statistics)
+                    label = f"run's σ = {number(summary[key]):.3g} rad/s² (body axes, filtered, launch window)"
                 else:
                     label = f"σ = {np.std(values):.3g} rad/s² (world axes, raw, whole log)"
                 ax[row, col].set_title(f"{body} {axis}: {label}", fontsize=9)
@@ -160,13 +162,27 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     ax.legend()
     ax.set_title(f"{title}: platform path")
     written.append(_save(fig, out_dir / "platform_path.png"))
-    curve = summary.get("isolation_curve_db") or {}
-    if curve.get("frequency_hz"):
-        mode = summary.get("control_mode")
+    curve = _isolation_curve(summary.get("isolation_curve_db"))
+    if curve:
+        mode = summary.get("control_mode") if isinstance(summary.get("control_mode"), str) else None
         written.append(
             plot_isolation(curve, title, out_dir / "isolation.png", f"control {mode}" if mode else "control off")
         )
     return written
+
+
+def _isolation_curve(curve) -> dict | None:
+    """The summary's isolation curve if it is one gyromj writes (numbers over one frequency grid), else None."""
+    if not isinstance(curve, dict) or not isinstance(curve.get("frequency_hz"), list) or not curve["frequency_hz"]:
+        return None
+    n = len(curve["frequency_hz"])
+    for key in ("frequency_hz", "isolation_db", "control_off_db"):
+        values = curve.get(key)
+        if key == "control_off_db" and not values:
+            continue
+        if not isinstance(values, list) or len(values) != n or any(number(v) is None for v in values):
+            return None
+    return curve
 
 
 def plot_isolation(curve: dict, title: str, path: Path, label: str = "closed loop") -> Path:

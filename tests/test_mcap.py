@@ -519,12 +519,51 @@ _KEYS = {
     "gyromj.parameters": ["control.mode", "control.state_source"],
     "gyromj.summary": ["sim_time_s", "wall_time_s", "interrupted", "unmeasured", "platform_rms_error_rad",
                        "platform_peak_error_rad", "settling_time_s", "isolation_db", "tracking_error_rel",
-                       "sigma_accel_pedestal_pitch_rad_s2"],
+                       "sigma_accel_pedestal_pitch_rad_s2", "control_mode"],
 }  # fmt: skip
 _CRAFTED = st.one_of(
     st.text(max_size=300),
-    st.sampled_from(["null", "true", "[1, 2]", '{"a": 1}', '"text"', "NaN", "1e400", "-0", "[" * 3000, "{}"]),
+    st.sampled_from(
+        ["null", "true", "[1, 2]", '{"a": 1}', '"text"', "NaN", "1e400", "-0", "[" * 3000, "{}", "9" * 5000]
+    ),
 )
+
+
+def _with_metadata(source: Path, target: Path, metadata: dict[str, dict[str, str]]) -> None:
+    """A copy of a log's messages with the given metadata records in place of its own."""
+    from mcap.writer import Writer
+
+    with source.open("rb") as f, target.open("wb") as out:
+        reader = make_reader(f)
+        writer = Writer(out)
+        writer.start()
+        summary = reader.get_summary()
+        schemas = {sid: writer.register_schema(sc.name, sc.encoding, sc.data) for sid, sc in summary.schemas.items()}
+        channels = {cid: writer.register_channel(ch.topic, ch.message_encoding, schemas.get(ch.schema_id, 0))
+                    for cid, ch in summary.channels.items()}  # fmt: skip
+        for _, channel, message in reader.iter_messages():
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+        for name, record in metadata.items():
+            writer.add_metadata(name, record)
+        writer.finish()
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])  # ~2 s each
+@given(data=st.data())
+def test_plot_draws_a_log_with_crafted_metadata_without_failing(bump_log, tmp_path_factory, data):
+    # plot raised AttributeError or TypeError on a crafted summary (the hostile probe), and hung on a 5 MB
+    # scenario name (the title was never cut); it draws what it can now
+    metadata = {}
+    for name, keys in _KEYS.items():
+        chosen = data.draw(st.lists(st.sampled_from(keys), unique=True), label=name)
+        metadata[name] = {k: data.draw(_CRAFTED, label=k) for k in chosen}
+    metadata["gyromj.summary"]["isolation_curve_db"] = data.draw(st.sampled_from(
+        ['"x"', "[1]", '{"frequency_hz": [1, 2], "isolation_db": [1]}', '{"frequency_hz": "a"}']))  # fmt: skip
+    metadata["gyromj.run"]["scenario"] = "s" * data.draw(st.sampled_from([10, 5_000_000]))
+    folder = tmp_path_factory.mktemp("crafted")
+    _with_metadata(bump_log[0], folder / "crafted.mcap", metadata)
+    assert main(["plot", str(folder / "crafted.mcap"), "--out", str(folder / "figures")]) == 0
+    assert (folder / "figures" / "platform.png").is_file()
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
