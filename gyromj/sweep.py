@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import itertools
 import json
 import math
@@ -177,14 +178,20 @@ def _readable(path: Path) -> dict[str, Any] | None:
         return None
     if not isinstance(record.get("summary", {}), dict):
         return None
+    pairs = record["values"]  # [[grid key, value], ...]
+    if not all(isinstance(pair, list) and len(pair) == 2 and isinstance(pair[0], str) for pair in pairs):
+        return None
     return record
 
 
-def read_records(out: Path) -> tuple[dict[str, dict[str, Any]], list[Path]]:
-    """The run records in DIR/runs by run id, and the record files that cannot be read as one (those
-    runs are not done: a resumed sweep runs them again and writes their records anew)."""
+def read_records(out: Path, ids: set[str] | None = None) -> tuple[dict[str, dict[str, Any]], list[Path]]:
+    """The run records in DIR/runs by run id (of the runs ``ids`` names, when given: a file of another
+    sweep copied there is not this sweep's), and the record files that cannot be read as one (those runs
+    are not done: a resumed sweep runs them again and writes their records anew)."""
     records, unreadable = {}, []
     for path in sorted((out / "runs").glob("*.json")):
+        if ids is not None and path.stem not in ids:
+            continue
         record = _readable(path)
         if record is None:
             unreadable.append(path)
@@ -193,21 +200,22 @@ def read_records(out: Path) -> tuple[dict[str, dict[str, Any]], list[Path]]:
     return records, unreadable
 
 
-def write_table(out: Path, grid_keys: list[str]) -> Path:
-    """Rewrite DIR/results.csv from the records (one row per run)."""
-    records, _ = read_records(out)
+def write_table(out: Path, grid_keys: list[str], ids: set[str] | None = None) -> Path:
+    """Rewrite DIR/results.csv from the records (one row per run of ``ids``, when given)."""
+    records, _ = read_records(out, ids)
     summary_keys = sorted({k for r in records.values() for k in r.get("summary", {})})
     columns = FIRST_COLUMNS + grid_keys + [k for k in summary_keys if k not in grid_keys]
     table = out / RESULTS
-    partial = table.with_suffix(".csv.partial")
-    with partial.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        for r in records.values():
-            row = {**r.get("summary", {}), **dict(r["values"])}
-            row.update({k: r[k] for k in FIRST_COLUMNS})
-            writer.writerow({k: row.get(k, "") for k in columns})
-    os.replace(partial, table)
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    for r in records.values():
+        row = {**r.get("summary", {}), **dict(r["values"])}
+        row.update({k: r[k] for k in FIRST_COLUMNS})
+        writer.writerow({k: row.get(k, "") for k in columns})
+    from gyromj.outputs import write_text
+
+    write_text(table, text.getvalue(), force=True)  # the sweep's own table, rewritten whole each time
     return table
 
 
@@ -220,6 +228,11 @@ def check_sweep_folder(out: Path, runs: list[SweepRun]) -> Path:
         return check_folder(out, "--out")
     if not out.is_dir():
         raise LogPathError(f"--out {out}: exists and is a file, not a folder")
+    for name in (RESULTS, MANIFEST, "runs", "logs"):  # what the sweep writes there, each of its own kind
+        where = out / name
+        if where.exists() and where.is_dir() != (name in ("runs", "logs")):
+            kind = "a folder" if name in ("runs", "logs") else "a file"
+            raise LogPathError(f"--out {out}: {name} is not {kind} as the sweep writes it; move it away")
     manifest = out / MANIFEST
     ids = sorted(r.run_id for r in runs)
     if manifest.is_file():
@@ -255,7 +268,8 @@ def sweep(
         write_text(manifest, json.dumps({"run_ids": sorted(r.run_id for r in runs)}) + "\n")
     if logs:
         (out / "logs").mkdir(exist_ok=True)
-    records, unreadable = read_records(out)
+    ids = {r.run_id for r in runs}
+    records, unreadable = read_records(out, ids)
     done = {rid for rid, r in records.items() if r["status"] == "ok"}
     if unreadable and show:  # edited or damaged: run again rather than trusted or failed on
         named = unreadable[0].name + (", ..." if len(unreadable) > 1 else "")
@@ -276,7 +290,7 @@ def sweep(
         while pending:
             if stop is not None and stop():
                 executor.close(cancel=True)
-                write_table(out, grid_keys)
+                write_table(out, grid_keys, ids)
                 ran = len(todo) - len(pending)
                 return {"ran": ran, "skipped": len(runs) - len(todo), "failed": progress.failed, "interrupted": True}
             finished = [f for f in pending if f.done()]
@@ -293,10 +307,10 @@ def sweep(
                 path = out / "runs" / f"{r.run_id}.json"
                 path.with_suffix(".partial").write_text(json.dumps(record, indent=1, default=str))
                 os.replace(path.with_suffix(".partial"), path)
-                write_table(out, grid_keys)
+                write_table(out, grid_keys, ids)
                 progress(result["status"])
     except BaseException:
         executor.close(cancel=True)
         raise
-    write_table(out, grid_keys)
+    write_table(out, grid_keys, ids)
     return {"ran": len(todo), "skipped": len(runs) - len(todo), "failed": progress.failed, "interrupted": False}

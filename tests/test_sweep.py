@@ -121,21 +121,30 @@ def test_cluster_address_that_does_not_answer():
 
 
 def test_a_resumed_sweep_runs_again_the_runs_whose_records_were_edited_or_damaged(tmp_path, capsys):
-    # a record missing a key raised KeyError on resume before; now the run is run again and says so
+    # a record missing a key raised KeyError on resume before, one with bad values a TypeError; now the run
+    # is run again and the sweep says so
     out = tmp_path / "sweep"
     args = ["sweep", "rest", "--grid", "vehicle.speed=0,1,2", "--duration", "0.05", "--workers", "1", "--out", str(out)]
     assert main(args) == 0
     records = sorted((out / "runs").glob("*.json"))
-    edited, damaged, kept = records
+    edited, damaged, bad_values = records
     record = json.loads(edited.read_text())
     del record["status"]
     edited.write_text(json.dumps(record))
     damaged.write_text('{"run_id": ')
-    kept_mtime = kept.stat().st_mtime_ns
+    record = json.loads(bad_values.read_text())
+    bad_values.write_text(json.dumps({**record, "values": [1]}))  # a TypeError in the table before
+    foreign = out / "runs" / "zzzz.json"  # another sweep's record copied in: not a row of this one's table
+    foreign.write_text(json.dumps({**record, "run_id": "zzzz"}))
     capsys.readouterr()
     assert main(args) == 0
     err = capsys.readouterr().err
-    assert "2 run records" in err and "those runs run again" in err
-    assert kept.stat().st_mtime_ns == kept_mtime  # the readable one not redone
+    assert "3 run records" in err and "those runs run again" in err
     assert all(json.loads(p.read_text())["status"] == "ok" for p in records)
-    assert len(table(out)) == 3
+    assert len(table(out)) == 3 and foreign.exists()  # (kept: not the sweep's to remove)
+    # a folder where the sweep writes its table: refused before any run, the folder left as it is
+    (out / "results.csv").unlink()
+    (out / "results.csv").mkdir()
+    assert main(args) == 2
+    assert "results.csv is not a file as the sweep writes it" in capsys.readouterr().err
+    assert (out / "results.csv").is_dir() and not list(out.glob("*.partial"))
