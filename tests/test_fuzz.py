@@ -272,6 +272,34 @@ def test_a_fault_of_gyromj_itself_is_one_line_naming_it(monkeypatch):
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full (every write: ENOSPC)")
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["bench", "--help"]])
+def test_help_into_a_full_standard_output_is_exit_4_not_success(workdir, argv):
+    # argparse dropped the write error: exit 0 with nothing written, before
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "gyromj", *argv], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=120)  # fmt: skip
+    who = "gyromj" if argv[0].startswith("-") else f"gyromj {argv[0]}"
+    assert (done.returncode, done.stderr) == (
+        4,
+        f"{who}: standard output cannot be written (No space left on device)\n",
+    )
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full (every write: ENOSPC)")
+def test_a_full_standard_error_keeps_the_exit_status(workdir):
+    # the error line itself could not be written: OSError, exit 1, before; the status says it now
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "gyromj", "run", "nope"], stderr=full, timeout=120)
+    assert done.returncode == EXIT_BAD_INPUT
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full (every write: ENOSPC)")
 @pytest.mark.parametrize("argv", [["scenarios"], ["params"], ["run", "bump", "--duration", "0.01", "--no-log"]])
 def test_a_full_standard_output_is_one_line_and_exit_4(workdir, argv):
     # print() into a full disk raised OSError's traceback before, or Python's "Exception ignored" at exit

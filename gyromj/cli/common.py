@@ -7,6 +7,7 @@ Standard library only at module level: ``gyromj --help`` stays quick.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 from pathlib import Path
@@ -43,6 +44,20 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+    def _print_message(self, message: str, file=None) -> None:
+        # argparse drops a write error: --help into a full disk exited 0 with nothing written. Standard
+        # output's is the command's error (exit 4); standard error's changes nothing (the status says it)
+        if not message:
+            return
+        import sys
+
+        file = file or sys.stderr
+        if file is sys.stderr:
+            with contextlib.suppress(OSError, AttributeError):
+                file.write(message)
+        else:
+            file.write(message)
 
 
 def plain(text: str) -> str:

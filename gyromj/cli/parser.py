@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                 sys.stdout.flush()
         except OutputWriteError as exc:
             _drop_standard_output(stdout)
-            print(f"gyromj {command}: {exc}", file=sys.stderr)
+            _say(f"{_who(command)}: {exc}")
             raise SystemExit(EXIT_WRITE_FAILED) from None
         except BrokenPipeError:
             _drop_standard_output(stdout)
@@ -233,10 +233,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # ConfigError and every other bad-input error
         if (stopped := _caused_by_interrupt(exc)) is not None:
             return _interrupted(command, stopped)
-        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        _say(f"{_who(command)}: {exc}")
         return EXIT_BAD_INPUT
     except PhysicsError as exc:
-        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        _say(f"{_who(command)}: {exc}")
         return EXIT_DIVERGED
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a run's own handling (start-up, imports)
         return _interrupted(command, exc)
@@ -245,14 +245,14 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except OutputWriteError as exc:
         _drop_standard_output(stdout)
-        print(f"gyromj {command}: {exc}", file=sys.stderr)
+        _say(f"{_who(command)}: {exc}")
         return EXIT_WRITE_FAILED
     except OSError as exc:  # a file that cannot be read or written where no command expected it
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"gyromj {command}: {where}{exc.strerror or exc}", file=sys.stderr)
+        _say(f"{_who(command)}: {where}{exc.strerror or exc}")
         return EXIT_WRITE_FAILED
     except RecursionError:  # an input nested deeper than Python reads (each reader names its own)
-        print(f"gyromj {command}: an input is nested too deeply to be read", file=sys.stderr)
+        _say(f"{_who(command)}: an input is nested too deeply to be read")
         return EXIT_BAD_INPUT
     except Exception as exc:
         # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
@@ -260,8 +260,8 @@ def main(argv: list[str] | None = None) -> int:
             return _interrupted(command, stopped)
         if os.environ.get("GYROMJ_TRACEBACK"):
             raise
-        print(f"gyromj {command}: internal error, please report it: {_fault(exc)} "
-              "(GYROMJ_TRACEBACK=1 shows the traceback)", file=sys.stderr)  # fmt: skip
+        hint = "GYROMJ_TRACEBACK=1 shows the traceback"
+        _say(f"{_who(command)}: internal error, please report it: {_fault(exc)} ({hint})")
         return EXIT_FAULT
     finally:
         if isinstance(sys.stdout, _Guarded):
@@ -326,7 +326,19 @@ def _interrupted(command: str, exc: KeyboardInterrupt) -> int:
     from gyromj.errors import Terminated
 
     if isinstance(exc, Terminated):
-        print(f"gyromj {command}: interrupted by SIGTERM", file=sys.stderr)
+        _say(f"{_who(command)}: interrupted by SIGTERM")
         return 128 + 15
-    print(f"gyromj {command}: interrupted by SIGINT", file=sys.stderr)
+    _say(f"{_who(command)}: interrupted by SIGINT")
     return EXIT_INTERRUPTED
+
+
+def _who(command: str) -> str:
+    """How a message names the command: ``gyromj run``, or ``gyromj`` for the program's own options."""
+    return "gyromj" if command.startswith("-") or command == "gyromj" else f"gyromj {command}"
+
+
+def _say(text: str) -> None:
+    """The boundary's one line on standard error; a standard error that cannot take it (full, closed) does
+    not change the exit status, which then says it all."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(text, file=sys.stderr, flush=True)
