@@ -212,6 +212,8 @@ def load(
         )
     name_or_path = str(name_or_path)
     overrides = arguments.strings("overrides", overrides)
+    if labels is not None and not isinstance(labels, dict):
+        raise ArgumentTypeError(f"labels must be a dict such as {{'duration=3': '--duration 3'}}, got {labels!r}")
     path = resolve_path(name_or_path)
     raw = read_toml(path, "scenario file")
     raw.setdefault("name", path.stem)

@@ -64,6 +64,10 @@ class RunSummary:
 
     def part(self, kind: type[P]) -> P | None:
         """The part of that type, or None if no component of the run reported one."""
+        if not isinstance(kind, type):
+            from gyromj.errors import ArgumentTypeError
+
+            raise ArgumentTypeError(f"kind must be a Part class such as gyromj.summary.PeakFigures, got {kind!r}")
         for p in self.parts:
             if isinstance(p, kind):
                 return p

@@ -209,6 +209,13 @@ def _calls(s):
         "build('bump')": (lambda: gyromj.build("bump"), gyromj.ArgumentTypeError, "must be a gyromj.scenario.Scenario"),
         "linearize('x')": (lambda: gyromj.linearize("x"), gyromj.ArgumentTypeError, "scene must"),
         "linearize_platform(None)": (lambda: gyromj.linearize_platform(None), gyromj.ArgumentTypeError, "scene must"),
+        "linearize(eps='x')": (lambda: gyromj.linearize(s, eps="x"), gyromj.ArgumentTypeError, "eps must"),
+        "linearize(joints=['nope'])": (lambda: gyromj.linearize(s, joints=["nope"]), gyromj.ConfigError,
+                                       "joints: 'nope' is not one of the scene's joints"),
+        "load_scenario(labels=[1])": (lambda: gyromj.load_scenario("bump", labels=[1]), gyromj.ArgumentTypeError,
+                                      "labels must"),
+        "summary.part('x')": (lambda: gyromj.RunSummary("x", 0, 0.0, 0.0, 0.0, 0, False).part("x"),
+                              gyromj.ArgumentTypeError, "kind must"),
     }  # fmt: skip
 
 

@@ -113,11 +113,23 @@ def linearize(
     linear in the controls, so a centred difference of them is exact at any step; in the positions the
     truncation error of a 1e-4 step is of order 1e-8 relative.
     """
+    from gyromj import arguments
+    from gyromj.errors import ConfigError
+
     m = scene.model
+    arguments.optional("data", data, mujoco.MjData, " (scene.make_data())")
+    for name, step in (("eps", eps), ("eps_velocity", eps_velocity), ("eps_control", eps_control)):
+        arguments.positive(name, step)
     base = data if data is not None else scene.make_data()
-    joints = list(joints) if joints is not None else default_joints(m)
+    joints = list(arguments.strings("joints", joints)) if joints is not None else default_joints(m)
     names = [m.actuator(i).name for i in range(m.nu)]
-    actuators = list(actuators) if actuators is not None else [a for a in names if a not in SPIN_JOINTS]
+    actuators = (list(arguments.strings("actuators", actuators)) if actuators is not None
+                 else [a for a in names if a not in SPIN_JOINTS])  # fmt: skip
+    known = {m.joint(i).name for i in range(m.njnt)}
+    for given, have, what in ((joints, known, "joints"), (actuators, set(names), "actuators")):
+        unknown = [n for n in given if n not in have]
+        if unknown:
+            raise ConfigError(f"{what}: {unknown[0]!r} is not one of the scene's {what} ({', '.join(sorted(have))})")
     one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     for j in joints:
         if int(m.jnt_type[m.joint(j).id]) not in one_dof:
