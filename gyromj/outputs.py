@@ -238,13 +238,23 @@ def write_text(path: Path, text: str, force: bool = False, complete: bool = True
     return write_file(path, lambda temporary: temporary.write_text(text), force, complete)
 
 
-def _move_into(new: Path, folder: Path) -> None:
+def _same_file(a: Path, b: Path) -> bool:
+    with contextlib.suppress(OSError):
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    return False
+
+
+def _move_into(new: Path, folder: Path, keep: tuple[Path, ...] = ()) -> None:
     """Move every file of the folder new into folder (sub-folders made as needed), each replacing only the
     file of its own name; every other file in folder is left as it is. Every target is checked before the
-    first move; a move that fails leaves the files not yet moved in new (KeptAside says so)."""
+    first move (a file of ``keep``, the command's input, is never replaced); a move that fails leaves the
+    files not yet moved in new (KeptAside says so)."""
     sources = sorted(p for p in new.rglob("*") if not p.is_dir())
     for source in sources:
         target = folder / source.relative_to(new)
+        if any(_same_file(target, kept) for kept in keep):
+            raise KeptAside(f"{target}: is this command's input, which it does not replace; the new files are kept "
+                            f"in {new}")  # fmt: skip
         if target.is_dir():
             raise OutputWriteError(f"{target}: is a folder where this command writes a file; move it away")
         for above in target.relative_to(folder).parents:
@@ -277,11 +287,14 @@ def _others(folder: Path, written: list[Path]) -> str:
 
 
 @contextlib.contextmanager
-def replacing_folder(path: Path, force: bool = False, tell: Callable[[str], object] | None = None) -> Iterator[Path]:
+def replacing_folder(
+    path: Path, force: bool = False, tell: Callable[[str], object] | None = None, keep: tuple[Path, ...] = ()
+) -> Iterator[Path]:
     """Yield a temporary folder beside ``path`` to fill; on success it becomes ``path``, or, when ``path``
     exists (then only with force), its files are moved into it, replacing the files of the same names
     and no other (a file the command did not write there is never removed; tell(message), if given, is
-    told of them, so that old files are not taken for new ones); on failure it is removed."""
+    told of them, so that old files are not taken for new ones; the files of ``keep``, the command's
+    inputs, are never replaced); on failure it is removed."""
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     shutil.rmtree(temporary, ignore_errors=True)
@@ -292,7 +305,7 @@ def replacing_folder(path: Path, force: bool = False, tell: Callable[[str], obje
             if not force:
                 raise Appeared(f"{path}: appeared while this command ran; the new one was kept as {temporary}")
             written = [p.relative_to(temporary) for p in temporary.rglob("*") if not p.is_dir()]
-            _move_into(temporary, path)
+            _move_into(temporary, path, tuple(Path(k) for k in keep))
             shutil.rmtree(temporary)  # empty folders by now
             if tell is not None and (others := _others(path, written)):
                 tell(others)

@@ -301,3 +301,17 @@ def test_a_failed_control_off_companion_is_null_with_its_reason():
     merged = merge(s, primary, {CONTROL_OFF: (None, "PhysicsError: boom", None)}).to_dict()
     assert merged["isolation_db_control_off"] is None and merged["platform_rms_error_rad_control_off"] is None
     assert "boom" in merged["unmeasured"]["platform_rms_error_rad_control_off"]
+
+
+def test_plot_never_replaces_its_input_log_even_with_force(tmp_path, capsys):
+    # a log named like one of plot's figures, in the output folder: --force replaced the input with a PNG
+    folder = tmp_path / "figures"
+    folder.mkdir()
+    log = folder / "platform.png"
+    assert main(["run", "rest", *QUICK, "--out", str(tmp_path / "run.mcap")]) == 0
+    (tmp_path / "run.mcap").rename(log)
+    before = log.read_bytes()
+    capsys.readouterr()
+    assert main(["plot", str(log), "--out", str(folder), "--force"]) == EXIT_WRITE_FAILED
+    assert "is this command's input, which it does not replace" in one_line(capsys.readouterr().err)
+    assert log.read_bytes() == before and scan(log).closed

@@ -48,7 +48,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     log = Path(args.log)
     out = output_folder(args.out, "--out", args)
     scan(log)  # fails early and clearly on a file that is not MCAP
-    with replacing_folder(out, args.force, tell=note) as folder:
+    with replacing_folder(out, args.force, tell=note, keep=(log,)) as folder:
         written = plot_log(log, folder)
     for path in written:
         print(out / path.name)
