@@ -101,6 +101,11 @@ def check_file(path: Path | str, flag: str, force: bool = False, suffixes: tuple
         raise LogPathError(f"{flag} {echo(path)}: is a folder, not a file")
     if path.exists() and not path.is_file():  # never replaced, even with --force: it is not a file gyromj wrote
         raise LogPathError(f"{flag} {echo(path)}: is not a regular file (a FIFO, socket or device); name a file")
+    if path.is_symlink() and not path.exists() and not force:  # (exists() follows the link)
+        raise LogPathError(
+            f"{flag} {echo(path)}: is a link to {echo(os.readlink(path))!r}, which does not exist; pass --force to "
+            "replace the link itself (once the new file is complete)"
+        )
     if path.exists() and not force:
         raise LogPathError(f"{flag} {path}: the file exists; pass --force to replace it (once the new one is complete)")
     return path

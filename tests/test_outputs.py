@@ -315,3 +315,17 @@ def test_plot_never_replaces_its_input_log_even_with_force(tmp_path, capsys):
     assert main(["plot", str(log), "--out", str(folder), "--force"]) == EXIT_WRITE_FAILED
     assert "is this command's input, which it does not replace" in one_line(capsys.readouterr().err)
     assert log.read_bytes() == before and scan(log).closed
+
+
+@pytest.mark.parametrize("flag,name", [("--summary-json", "s.json"), ("--out", "r.mcap")])
+def test_a_dangling_link_at_an_output_is_refused_before_the_run(tmp_path, capsys, flag, name):
+    # the link was there before the run, yet the run ended "appeared while this command ran" (exit 2
+    # after the whole simulation); refused at once now, and --force replaces the link, not what it names
+    link = tmp_path / name
+    link.symlink_to(tmp_path / "nowhere" / name)
+    argv = ["run", "rest", *QUICK, flag, str(link)] + (["--no-log"] if flag != "--out" else [])
+    assert main(argv) == EXIT_BAD_INPUT
+    assert "which does not exist; pass --force to replace the link itself" in one_line(capsys.readouterr().err)
+    assert link.is_symlink()
+    assert main([*argv, "--force"]) == 0
+    assert not link.is_symlink() and link.is_file() and not (tmp_path / "nowhere").exists()
