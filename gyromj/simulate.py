@@ -10,7 +10,9 @@ the one extra forward pass per control period.)
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -72,6 +74,28 @@ def divergence(data: mujoco.MjData, warning: int, t_before: float) -> PhysicsErr
     return PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
 
 
+@contextlib.contextmanager
+def engine_warnings():
+    """MuJoCo's warnings during a run, heard by gyromj rather than by MuJoCo's default handler (which
+    prints them raw and writes MUJOCO_LOG.TXT into the user's folder): each different one is said once on
+    stderr at the end, unless the run diverged (its PhysicsError names the warning). Yields the list of
+    messages heard (clear it to say none)."""
+    heard: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+
+    def hear(message: str) -> None:
+        if message not in heard:
+            heard.append(message)
+
+    mujoco.set_mju_user_warning(hear)
+    try:
+        yield heard
+    finally:
+        mujoco.set_mju_user_warning(previous)
+        for message in heard[:3]:
+            print(f"  MuJoCo warned: {' '.join(message.split())}", file=sys.stderr)
+
+
 def loop(
     scene: Scene,
     data: mujoco.MjData,
@@ -101,6 +125,8 @@ def loop(
     seen = counts.copy()
     interrupted = False
     compiled.warm_up()  # (loaded, or compiled on a machine's first run, before the clock starts)
+    heard = contextlib.ExitStack()
+    warned = heard.enter_context(engine_warnings())
     try:
         for start in hooks("start"):
             start(scene, data)
@@ -120,7 +146,11 @@ def loop(
             for call in after:
                 call(data)
         wall = time.perf_counter() - wall_start
+    except PhysicsError:
+        warned.clear()  # the error names the warning: MuJoCo's own lines would repeat it
+        raise
     finally:
+        heard.close()
         for end in hooks("end"):
             end()
     parts = tuple(p for p in (summary() for summary in hooks("summary")) if p is not None)

@@ -182,3 +182,16 @@ def test_peak_platform_angles_are_measured_from_level():
     for joint, start in zip(("platform_yaw", "platform_pitch", "platform_roll"), release.platform.initial_angles):
         # the initial displacement is the peak, read after the first step, which has moved it by 6.5e-6 of it
         assert peaks[joint] == pytest.approx(start, rel=1e-4), joint
+
+
+def test_a_diverged_run_leaves_no_mujoco_log_and_prints_no_raw_warning(tmp_path, monkeypatch, capsys):
+    # MuJoCo's default handler printed "WARNING: Nan, Inf or huge value ..." and wrote MUJOCO_LOG.TXT into
+    # the user's folder; gyromj hears the warnings now (its error names the one that ended the run)
+    monkeypatch.chdir(tmp_path)
+    stiff = "pedestal.mount_stiffness=[1e15, 1e15, 1e15, 1e15]"  # a step the explicit integrator cannot take
+    argv = ["run", "bump", "--duration", "0.05", "--no-log", "--summary-json", "s.json", "--set", stiff]
+    assert main(argv) == 3
+    err = capsys.readouterr().err
+    assert "physics diverged" in err and "mjWARN_BADQACC" in err
+    assert "WARNING: Nan" not in err and "MuJoCo warned" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT, no summary of a broken run
