@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import re
+import sys
 import warnings
 from collections.abc import Iterable
 from contextlib import contextmanager
@@ -354,6 +355,29 @@ def platform_on_free_base(scene: Scene) -> mujoco.MjModel:
         spec.attach(tgp, site=site, prefix="")
     spec.option.timestep = s.sim.timestep
     return compile_spec(spec)
+
+
+@contextmanager
+def engine_warnings(say: bool = True):
+    """MuJoCo's warnings during a run, heard by gyromj rather than by MuJoCo's default handler (which
+    prints them raw and writes MUJOCO_LOG.TXT into the user's folder): with say, each different one is said
+    once on stderr at the end (a run clears the list when it diverged: its PhysicsError names the warning);
+    without, none (a caller that checks the outcome itself, as the linearisation's finite differences).
+    Yields the list of messages heard."""
+    heard: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+
+    def hear(message: str) -> None:
+        if message not in heard:
+            heard.append(message)
+
+    mujoco.set_mju_user_warning(hear)
+    try:
+        yield heard
+    finally:
+        mujoco.set_mju_user_warning(previous)
+        for message in heard[:3] if say else ():
+            print(f"  MuJoCo warned: {' '.join(message.split())}", file=sys.stderr)
 
 
 _EMPTY_PREFIX = "Attaching a spec with an empty prefix"

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ import numpy as np
 from gyromj import compiled
 from gyromj.compiled import njit, warm_up_with
 from gyromj.errors import PhysicsError
-from gyromj.model import Scene
+from gyromj.model import Scene, engine_warnings
 from gyromj.summary import RunSummary
 
 # MuJoCo warnings that mean the state can no longer be trusted.
@@ -72,28 +71,6 @@ def divergence(data: mujoco.MjData, warning: int, t_before: float) -> PhysicsErr
             t_before,
         )
     return PhysicsError(f"physics diverged at t = {data.time:.4f} s: non-finite state", data.time)
-
-
-@contextlib.contextmanager
-def engine_warnings():
-    """MuJoCo's warnings during a run, heard by gyromj rather than by MuJoCo's default handler (which
-    prints them raw and writes MUJOCO_LOG.TXT into the user's folder): each different one is said once on
-    stderr at the end, unless the run diverged (its PhysicsError names the warning). Yields the list of
-    messages heard (clear it to say none)."""
-    heard: list[str] = []
-    previous = mujoco.get_mju_user_warning()
-
-    def hear(message: str) -> None:
-        if message not in heard:
-            heard.append(message)
-
-    mujoco.set_mju_user_warning(hear)
-    try:
-        yield heard
-    finally:
-        mujoco.set_mju_user_warning(previous)
-        for message in heard[:3]:
-            print(f"  MuJoCo warned: {' '.join(message.split())}", file=sys.stderr)
 
 
 def loop(

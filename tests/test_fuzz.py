@@ -336,3 +336,22 @@ def test_a_name_too_long_for_the_file_system_is_refused_before_the_run(workdir):
     assert_one_line_error(status, err)
     assert f"takes names of at most {longest}" in err and len(err) < 400
     assert os.listdir(".") == ["notes.txt"]  # nothing written
+
+
+@pytest.mark.parametrize("bad", ["gyro1.spin_rate=1e12", "weights"])
+def test_a_model_no_lqr_can_be_designed_on_is_refused_naming_why(workdir, bad):
+    # numpy's "array must not contain infs or NaNs" or control's "Failed to find a finite solution." with
+    # scipy's RuntimeWarnings and MuJoCo's raw WARNING lines (and its MUJOCO_LOG.TXT in the folder) before
+    import subprocess
+    import sys
+
+    if bad == "weights":
+        Path("w.toml").write_text(f"q = [{', '.join(['1e308'] * 14)}]\nr = [{', '.join(['1.0'] * 7)}]\n")
+        bad = f"control.weights={Path('w.toml').resolve()}"
+    done = subprocess.run([sys.executable, "-m", "gyromj", "run", "bump", "--duration", "0.01", "--no-log",
+                           "--set", bad], capture_output=True, text=True, timeout=300)  # fmt: skip
+    lines = [line for line in done.stderr.splitlines() if line.strip() and "compiling" not in line]
+    assert done.returncode == EXIT_BAD_INPUT, done.stderr
+    assert "LQR has no solution for this scenario's model and weights" in lines[-1], done.stderr
+    assert all(line.startswith(("  MuJoCo warned: ", "gyromj run: ")) for line in lines), done.stderr
+    assert sorted(os.listdir(".")) == sorted(["notes.txt", *(["w.toml"] if "weights" in bad else [])])

@@ -215,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
             args, extra = parser.parse_known_args(argv)
             if extra:  # named by the subcommand they were given to
                 parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
-            status = args.func(args)
+            with _engine_heard(args.command):
+                status = args.func(args)
         if sys.stdout is not None:  # a full standard output
             sys.stdout.flush()  # is an error of this command, not of Python's exit
         return status
@@ -330,6 +331,20 @@ def _interrupted(command: str, exc: KeyboardInterrupt) -> int:
         return 128 + 15
     _say(f"{_who(command)}: interrupted by SIGINT")
     return EXIT_INTERRUPTED
+
+
+# The commands that read no model (MuJoCo is not imported for them)
+WITHOUT_ENGINE = {"scenarios", "params", "info", "plot"}
+
+
+def _engine_heard(command: str):
+    """MuJoCo's warnings while a command runs: each different one said once on stderr (gyromj.model.
+    engine_warnings), none printed raw nor written to MUJOCO_LOG.TXT in the user's folder."""
+    if command in WITHOUT_ENGINE:
+        return contextlib.nullcontext()
+    from gyromj.model import engine_warnings
+
+    return engine_warnings(say=True)
 
 
 def _who(command: str) -> str:

@@ -20,7 +20,7 @@ import control
 import mujoco
 import numpy as np
 
-from gyromj.model import Scene
+from gyromj.model import Scene, engine_warnings
 from gyromj.names import CORRECTION_MOTORS, SPIN_JOINTS
 
 
@@ -60,7 +60,9 @@ class Linearization:
 @contextmanager
 def frictionless_copy(model: mujoco.MjModel, state: mujoco.MjData):
     """A working MjData holding state's positions, velocities, controls and mocap poses, with Coulomb
-    friction switched off in the model for as long as the block runs (see the module's docstring)."""
+    friction switched off in the model for as long as the block runs (see the module's docstring).
+    MuJoCo's warnings meanwhile are not printed: a model its differences overflow is refused by the
+    design that uses it, naming why (gyromj.controllers.lqr.design)."""
     saved = model.opt.disableflags
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
     d = mujoco.MjData(model)
@@ -68,7 +70,8 @@ def frictionless_copy(model: mujoco.MjModel, state: mujoco.MjData):
     d.mocap_pos[:], d.mocap_quat[:] = state.mocap_pos, state.mocap_quat
     d.time = state.time
     try:
-        yield d
+        with engine_warnings(say=False):
+            yield d
     finally:
         model.opt.disableflags = saved
 

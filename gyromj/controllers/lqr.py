@@ -18,6 +18,7 @@ modes included) has spectral radius below 1; otherwise it is an error.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -81,16 +82,29 @@ def design(
     _check_weight("R", r, strict=True)
     if q.shape != (n, n) or r.shape != (m, m):
         raise DesignError(f"Q must be {n}x{n} and R {m}x{m}, got {q.shape} and {r.shape}")
-    sampled = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, m))), ctrl_dt, method="zoh")
-    if method == "discrete":
-        k, p, _ = control.dlqr(sampled.A, sampled.B, q, r)
-    elif method == "continuous":
-        k, p, _ = control.lqr(a, b, q, r)
-    elif method == "paper":
-        _, p, _ = control.lqr(a, b, q, r / 2.0)
-        k = np.linalg.solve(r, b.T @ p)
-    else:
+    if method not in ("discrete", "continuous", "paper"):
         raise DesignError(f"unknown design {method!r}: use discrete, continuous or paper")
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        raise DesignError(
+            "the linear model to design the LQR on is not finite (a rotor speed, inertia or stiffness so far "
+            "out of range that the engine's linearisation overflows): check the scenario's parameters"
+        )
+    try:  # (a failing solver's overflow warnings are its error's, said once below)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sampled = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, m))), ctrl_dt, method="zoh")
+            if method == "discrete":
+                k, p, _ = control.dlqr(sampled.A, sampled.B, q, r)
+            elif method == "continuous":
+                k, p, _ = control.lqr(a, b, q, r)
+            else:
+                _, p, _ = control.lqr(a, b, q, r / 2.0)
+                k = np.linalg.solve(r, b.T @ p)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # the Riccati solvers' own failures
+        raise DesignError(
+            f"the {method} LQR has no solution for this scenario's model and weights ({exc}): check control.weights "
+            "and the parameters the model depends on (rotor speed, inertias)"
+        ) from None
     k = np.asarray(k)
     poles_c = np.linalg.eigvals(a - b @ k)
     poles_s = np.linalg.eigvals(sampled.A - sampled.B @ k)
