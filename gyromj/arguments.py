@@ -90,10 +90,13 @@ def not_a_file(path: Path | str) -> str:
     """Why an input path cannot be read as a file ("" when it can): missing, a folder, or a FIFO, socket or
     device (reading a FIFO would wait for a writer)."""
     path = Path(path)
-    if path.is_dir():
-        return "is a folder, not a file"
-    if path.is_file():
-        return ""
-    if path.exists():
-        return "is not a regular file (a FIFO, socket or device)"
-    return "does not exist" if not path.is_symlink() else "is a link to a file that does not exist"
+    try:
+        if path.is_dir():
+            return "is a folder, not a file"
+        if path.is_file():
+            return ""
+        if path.exists():
+            return "is not a regular file (a FIFO, socket or device)"
+        return "does not exist" if not path.is_symlink() else "is a link to a file that does not exist"
+    except OSError as exc:  # a name too long for the file system, a loop of links
+        return f"cannot be looked up ({exc.strerror or exc})"

@@ -512,6 +512,8 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
                              ("--workers", args.workers, 1), ("--seed", args.seed, 0)):  # fmt: skip
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if args.seed > 2**32 - 1:  # differential evolution's generator takes no more
+        raise ValueError(f"--seed must be at most 2**32 - 1, got {args.seed}")
     if not (math.isfinite(args.prior_weight) and 0 <= args.prior_weight <= MAX_PRIOR_WEIGHT):
         raise ValueError(f"--prior-weight must be a number from 0 to {MAX_PRIOR_WEIGHT:g}, got {args.prior_weight:g}")
     cores = os.cpu_count() or 1

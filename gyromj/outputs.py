@@ -367,8 +367,18 @@ class Claim:
 
 
 def default_log_path(scenario_name: str, folder: Path = Path("runs")) -> Path:
-    """A new, unique file under ``runs/`` named after the scenario and the wall-clock time."""
-    folder.mkdir(parents=True, exist_ok=True)
+    """A new, unique file under ``runs/`` named after the scenario and the wall-clock time (the folder made
+    if need be; a file or a dangling link of that name is refused, naming it)."""
+    if folder.is_symlink() and not folder.exists() or folder.exists() and not folder.is_dir():
+        raise LogPathError(
+            f"{folder}: is not a folder, and a run's log goes into the folder {str(folder)!r} unless --out names "
+            "a file: move it away, or give --out"
+        )
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        why = f"the folder {str(folder)!r} for the run's log cannot be made ({exc.strerror}); give --out"
+        raise LogPathError(why) from None
     stem = f"{scenario_name}-{time.strftime('%Y%m%d-%H%M%S')}"
     path = folder / f"{stem}.mcap"
     n = 1

@@ -54,7 +54,8 @@ class Scenario(Section):
     name: str = q("unnamed", "-", f"scenario name: {NAME_RULE} (it names files)", pattern=NAME_PATTERN)
     description: str = q("", "-", "one line shown by `gyromj scenarios`")
     duration: float = q(2.0, "s", "simulated time", gt=0)
-    seed: int = q(0, "-", "seed of every random choice in the run", ge=0)
+    seed: int = q(0, "-", "seed of every random choice in the run (numpy's generators take 0 to 2**32 - 1)", ge=0,
+                  le=2**32 - 1)  # fmt: skip
     fixed_base: bool = q(False, "-", "hold the whole launcher still (the gyro platform on a fixed base)")
     sim: Sim = Field(default_factory=Sim)
     road: Road = Field(default_factory=Road)
@@ -184,7 +185,11 @@ def bundled_scenarios() -> list[BundledScenario]:
 def resolve_path(name_or_path: str) -> Path:
     """A bundled scenario's name, or the path of a TOML file."""
     candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists():
+    try:
+        present = candidate.exists()
+    except OSError as exc:  # "File name too long" and the like: no such scenario either way
+        raise ConfigError(f"scenario {echo(name_or_path)!r} cannot be looked up as a file ({exc.strerror})") from None
+    if candidate.suffix == ".toml" or present:
         if why := not_a_file(candidate):
             raise ConfigError(f"scenario file {echo(name_or_path)!r} {why}")
         return candidate

@@ -355,3 +355,31 @@ def test_a_model_no_lqr_can_be_designed_on_is_refused_naming_why(workdir, bad):
     assert "LQR has no solution for this scenario's model and weights" in lines[-1], done.stderr
     assert all(line.startswith(("  MuJoCo warned: ", "gyromj run: ")) for line in lines), done.stderr
     assert sorted(os.listdir(".")) == sorted(["notes.txt", *(["w.toml"] if "weights" in bad else [])])
+
+
+@pytest.mark.parametrize("what", ["file", "dangling link"])
+def test_a_runs_that_is_not_a_folder_is_refused_naming_it(workdir, what):
+    # "runs: File exists", exit 4, before: the default log folder named as what it is, exit 2
+    if what == "file":
+        Path("runs").write_text("the user's file")
+    else:
+        Path("runs").symlink_to("/no/such/folder")
+    status, _, err = call(["run", "bump", "--duration", "0.01"])
+    assert_one_line_error(status, err)
+    assert "runs: is not a folder, and a run's log goes into the folder 'runs' unless --out names a file" in err
+
+
+def test_seeds_out_of_the_generators_range_are_refused(workdir):
+    # tune took --seeds -1 and calibrate --seed 1e23 (refused by numpy after the search started, unnamed)
+    for argv, named in ((["tune", "bump", "--seeds", "-1"], "--seeds"),
+                        (["calibrate", "--fit", "--out", "c.toml", "--seed", str(2**70)], "--seed"),
+                        (["run", "bump", "--seed", str(2**32)], "seed")):  # fmt: skip
+        status, _, err = call(argv)
+        assert_one_line_error(status, err)
+        assert named in err
+
+
+def test_a_scenario_name_too_long_for_a_file_is_bad_input(workdir):
+    status, _, err = call(["run", "a" * 300, "--no-log"])  # "File name too long", exit 4, before
+    assert_one_line_error(status, err)
+    assert "cannot be looked up as a file (File name too long)" in err

@@ -25,11 +25,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     s = load_scenario(args)
     if s.control.mode not in ("correction", "both"):
-        raise ValueError(f"gyromj tune: scenario {s.name!r} has control.mode {s.control.mode!r}; tuning needs the LQR")
+        raise ValueError(f"scenario {s.name!r} has control.mode {s.control.mode!r}; tuning needs the LQR")
     try:
         seeds = tuple(int(x) for x in args.seeds.split(","))
     except ValueError:
         raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    if any(not 0 <= seed <= 2**32 - 1 for seed in seeds):  # the scenario's seed rule
+        raise ValueError(f"--seeds must be integers from 0 to 2**32 - 1, got {args.seeds!r}")
     if args.evaluations < 1:
         raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
     out = output_file(args.out or f"{s.name}.weights.toml", "--out", args, (".toml",))
