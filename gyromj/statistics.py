@@ -132,10 +132,13 @@ class LauncherVibration(Blocked):
         self.flush()
         window = (float(self.window[0]), float(self.last))  # as far as the run got
         if self.samples < 2:
+            window_text = f"the window [{self.window[0]:g}, {self.window[1]:g}] s of the salvo"
+            if not np.isfinite(self.window[1]):  # no salvo: the whole run is the window
+                window_text = "the run (no salvo: its window is the whole run)"
             reason = (
-                f"no samples in the window [{self.window[0]:g}, {self.window[1]:g}] s of the salvo before the run ended"
+                f"no samples in {window_text} before the run ended"
                 if self.samples == 0
-                else "one sample in the window"
+                else f"one sample in {window_text}: a standard deviation needs two"
             )
             return LauncherFigures(sigma=dict.fromkeys(self.KEYS), window_s=window, reason=reason)
         n = self.samples
