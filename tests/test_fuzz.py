@@ -11,6 +11,7 @@ import contextlib
 import io
 import math
 import os
+import re
 import shlex
 from pathlib import Path
 
@@ -383,3 +384,83 @@ def test_a_scenario_name_too_long_for_a_file_is_bad_input(workdir):
     status, _, err = call(["run", "a" * 300, "--no-log"])  # "File name too long", exit 4, before
     assert_one_line_error(status, err)
     assert "cannot be looked up as a file (File name too long)" in err
+
+
+# ---------------------------------------------------------------------------------------------------
+# Hunting: random command lines and random values run for real (issue 27), not only validated
+
+RUNS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+MANY_RUNS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# What a command may end with on any input: done, bad input, diverged, or a file it could not write
+ALLOWED = {0, EXIT_BAD_INPUT, 3, 4}
+
+
+def assert_no_fault(status: int, err: str) -> None:
+    assert status in ALLOWED, err  # 1 is a fault of gyromj itself
+    assert "Traceback" not in err and "internal error" not in err, err
+    assert not re.search(r"\.py:\d+: \w*Warning", err), err  # a warning as one line, not Python's raw two
+    if status != 0:
+        assert len([line for line in err.splitlines() if line.startswith("gyromj")]) == 1, err
+
+
+def _run_with(key: str, value: str) -> None:
+    # the shortest run that builds the scene, designs the controller and steps: the value meets all of it
+    status, _, err = call(["run", "bump", "--no-log", "--set", f"{key}={value}", "--duration", "0.002"])
+    assert_no_fault(status, err)
+
+
+@RUNS
+@given(field_and_any_value())
+def test_any_value_of_any_field_runs_or_is_refused_in_one_line(workdir, case):
+    _run_with(*case)
+
+
+@pytest.mark.slow
+@MANY_RUNS
+@given(field_and_any_value())
+def test_many_values_run_or_are_refused_in_one_line(workdir, case):
+    _run_with(*case)
+
+
+def _options(command: str) -> list[tuple[str, bool]]:
+    """A subcommand's options as (flag, takes a value), from the parser itself."""
+    from gyromj.cli import make_parser
+
+    parser = make_parser().subcommands[command]
+    return [(a.option_strings[-1], a.nargs != 0) for a in parser._actions if a.option_strings and "-h" not in
+            a.option_strings]  # fmt: skip
+
+
+HUNTED = ["run", "params", "linearize", "export-mjcf", "info", "plot", "paper-model", "scenarios"]
+NASTY = st.one_of(
+    st.text(max_size=16),
+    st.sampled_from(["", "-1", "0", "1e400", "nan", "-inf", "bump", "rest", "notes.txt", "/dev/full", "/dev/null",
+                     "x.mcap", "out", "out.npz", "out.xml", "a=b", "platform.mass=3", "control.mode=both", ".",
+                     "..", "/", "s" * 300, "9" * 30]),
+    st.integers(min_value=-(10**6), max_value=10**6).map(str),
+    st.floats().map(repr),
+)  # fmt: skip
+
+
+@st.composite
+def command_line(draw):
+    command = draw(st.sampled_from(HUNTED))
+    argv = [command]
+    if draw(st.booleans()):
+        argv.append(draw(NASTY))  # a positional: a scenario, a log, an output
+    for flag, takes in draw(st.lists(st.sampled_from(_options(command) or [("--force", False)]), max_size=4)):
+        argv += [flag, draw(NASTY)] if takes else [flag]
+    if command == "run":
+        argv += ["--duration", "0.002", "--rate", "0"]  # (argparse's last wins: every run stays short)
+    return argv
+
+
+@RUNS
+@given(command_line())
+def test_any_command_line_is_done_or_refused_in_one_line(workdir, argv):
+    before = {p.name: p.read_bytes() for p in Path(".").iterdir() if p.is_file()}
+    status, _, err = call(argv)
+    assert_no_fault(status, err)
+    assert {k: v for k, v in ((p.name, p.read_bytes()) for p in Path(".").iterdir() if p.is_file()) if k in before} == (
+        before
+    )  # nothing that was there changed (no --force replaces a file that is not the command's output)

@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
             args, extra = parser.parse_known_args(argv)
             if extra:  # named by the subcommand they were given to
                 parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
-            with _engine_heard(args.command):
+            with _engine_heard(args.command), _warnings_said_once():
                 status = args.func(args)
         if sys.stdout is not None:  # a full standard output
             sys.stdout.flush()  # is an error of this command, not of Python's exit
@@ -345,6 +345,25 @@ def _engine_heard(command: str):
     from gyromj.model import engine_warnings
 
     return engine_warnings(say=True)
+
+
+@contextlib.contextmanager
+def _warnings_said_once():
+    """Python's warnings while a command runs (numpy's overflow on a parameter far out of range, MuJoCo's
+    compiler's notes) as one line each, said once, without the source line a user cannot act on."""
+    import warnings
+
+    said: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = f"  {category.__name__}: {' '.join(str(message).split())}"
+        if text not in said:
+            said.add(text)
+            _say(text)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def _who(command: str) -> str:
