@@ -152,3 +152,41 @@ def test_a_read_only_folder_is_refused_before_any_work(place, command):
         assert list(place.iterdir()) == []
     finally:
         place.chmod(0o755)
+
+
+def _terminal_like() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # as a terminal starts a command (a background job ignores it)
+    os.setpgrp()
+
+
+@pytest.mark.parametrize("after_s", [0.3, 1.0, 2.0, 3.5])
+def test_ctrl_c_at_any_moment_with_force_replaces_nothing_unless_the_run_completed(place, after_s):
+    # at start-up, mid-run or as it ends: an interrupted run's outputs land as FILE.partial beside the
+    # user's files, which stay as they were; a run that completed first replaced them (it was asked to)
+    import signal
+    import time
+
+    outputs = {name: place / name for name in ("r.mcap", "s.json", "p.npz")}
+    for path in outputs.values():
+        path.write_bytes(OLD)
+    argv = [sys.executable, "-m", "gyromj", "run", "rest", "--duration", "1.5", "--force", "--out",
+            str(outputs["r.mcap"]), "--summary-json", str(outputs["s.json"]), "--record-pedestal",
+            str(outputs["p.npz"])]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=place,
+                            preexec_fn=_terminal_like)  # fmt: skip
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    # (-2: the signal came while Python itself started, before any of gyromj ran: README, "What an
+    # interruption or a kill loses")
+    assert proc.returncode in (0, 130, -2), err
+    assert "Traceback" not in err
+    completed = proc.returncode == 0 or "after the run completed; its outputs are complete" in err
+    for path in outputs.values():
+        if completed:  # (a signal as the run ended interrupts no part of it)
+            assert _valid(path), (path, err)
+        else:
+            assert path.read_bytes() == OLD, (path, err)
+    assert _temporaries(place) == []

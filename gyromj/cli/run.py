@@ -104,27 +104,31 @@ def cmd_run(args: argparse.Namespace) -> int:
             if log is not None:
                 print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
             raise
-    summary = result.summary
-    for line in summary_lines(summary):
-        print(line)
-    if result.pedestal_record is not None:
-        print(f"  pedestal motion recorded to {result.pedestal_record}")
-    if summary_path is not None:  # an interrupted run's never replaces an existing file (FILE.partial beside it)
-        written = write_json(summary_path, summary.to_dict(), args, complete=not summary.interrupted)
-        print(f"  summary written to {written}")
-    files = log_lines(summary)
-    if stop.received is not None:
-        name = signal.Signals(stop.received).name
-        from gyromj.study import CompanionFigures
+        # a signal from here on (the outputs being written) is told as one that came after the run
+        summary = result.summary
+        for line in summary_lines(summary):
+            print(line)
+        if result.pedestal_record is not None:
+            print(f"  pedestal motion recorded to {result.pedestal_record}")
+        if summary_path is not None:  # an interrupted run's never replaces an existing file (FILE.partial beside it)
+            written = write_json(summary_path, summary.to_dict(), args, complete=not summary.interrupted)
+            print(f"  summary written to {written}")
+        files = log_lines(summary)
+        if stop.received is not None:
+            name = signal.Signals(stop.received).name
+            from gyromj.study import CompanionFigures
 
-        companions = summary.part(CompanionFigures)
-        logged = summary.log is not None or any(r.log is not None for r in (companions.runs if companions else ()))
-        logs = ("; every log was closed and holds everything simulated up to then:" if logged
-                else "; no log was written (--no-log):")  # fmt: skip
-        print(f"gyromj run: interrupted by {name} at t = {summary.sim_time_s:.3f} s{logs}", file=sys.stderr)
+            companions = summary.part(CompanionFigures)
+            logged = summary.log is not None or any(r.log is not None for r in (companions.runs if companions else ()))
+            logs = ("; every log was closed and holds everything simulated up to then:" if logged
+                    else "; no log was written (--no-log):")  # fmt: skip
+            when = f"at t = {summary.sim_time_s:.3f} s"
+            if not summary.interrupted:  # the signal came as the run ended: nothing of it was cut short
+                when, logs = "after the run completed", "; its outputs are complete" + (":" if logged else "")
+            print(f"gyromj run: interrupted by {name} {when}{logs}", file=sys.stderr)
+            for line in files:
+                print(line, file=sys.stderr)
+            return 128 + stop.received
         for line in files:
-            print(line, file=sys.stderr)
-        return 128 + stop.received
-    for line in files:
-        print(line)
+            print(line)
     return 0
