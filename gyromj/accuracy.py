@@ -381,13 +381,10 @@ def table(result: dict) -> str:
 
 def figure(result: dict, path: Path) -> None:
     """Each measure's error over its gate against the timestep (log-log); the gate at 1."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from gyromj.figures import subplots
 
     h = np.array([r["timestep_s"] for r in result["rows"]])
-    fig, ax = plt.subplots(figsize=(10, 5), layout="constrained")
+    fig, ax = subplots(figsize=(10, 5), layout="constrained")
     for name, gate in GATES.items():
         ratio = np.array([max(r["errors"][name], 1e-30) for r in result["rows"]]) / gate.limit
         ax.loglog(h * 1e3, ratio, "o-", label=f"{name}\n(gate {gate.limit:g}, {gate.unit})")
@@ -405,7 +402,6 @@ def figure(result: dict, path: Path) -> None:
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(True, which="major", alpha=0.3)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def parse_ladder(text: str) -> tuple[float, ...]:

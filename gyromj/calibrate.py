@@ -369,12 +369,9 @@ def summary(spectra, seconds: float, outside: list[str]) -> dict:
 
 def figure(spectra, title: str, path: Path) -> None:
     """The four acceleration PSDs (as the run measures them), each with its dominant frequency."""
-    import matplotlib
+    from gyromj.figures import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True, layout="constrained")
+    fig, axes = subplots(2, 2, figsize=(10, 6.5), sharex=True, layout="constrained")
     dominant = spectra.dominant_hz()
     for ax, (i, key) in zip(axes.flat, enumerate(PAPER)):
         ax.semilogy(spectra.frequency_hz, spectra.psd[:, i], lw=0.8)
@@ -391,7 +388,6 @@ def figure(spectra, title: str, path: Path) -> None:
         ax.set_ylabel("PSD [(rad/s²)²/Hz]")
     fig.suptitle(f"{title}: launcher angular accelerations (body axes), spectral model")
     fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
 
 
 def _toml_value(value) -> str:

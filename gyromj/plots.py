@@ -16,16 +16,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from gyromj.logread import decoded, number, read_series, shown  # noqa: E402
-from gyromj.mcaplog import METADATA_SUMMARY  # noqa: E402
-from gyromj.names import CORRECTION_MOTORS  # noqa: E402
+from gyromj.figures import subplots
+from gyromj.logread import decoded, number, read_series, shown
+from gyromj.mcaplog import METADATA_SUMMARY
+from gyromj.names import CORRECTION_MOTORS
 
 TOPICS = ["/platform/state", "/gyros/state", "/motors/torque", "/launcher/state"]
 MRAD = 1e3
@@ -64,7 +60,6 @@ def _zoom_window(t: np.ndarray, y: np.ndarray, width: float = 1.0) -> tuple[floa
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -84,7 +79,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     written = []
 
     p = series["/platform/state"]
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(8, 6), sharex=True)
     for key, label in (("roll", "φ_p roll"), ("pitch", "ϑ_p pitch"), ("yaw", "ψ_p yaw")):
         _trace(ax[0], p["t"], MRAD * p[key], label=label)
         _trace(ax[1], p["t"], MRAD * p[f"{key}_rate"], label=label)
@@ -96,7 +91,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     written.append(_save(fig, out_dir / "platform.png"))
 
     g = series["/gyros/state"]
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(8, 6), sharex=True)
     for key in ("gyro1_outer", "gyro1_inner", "gyro2_outer", "gyro2_inner"):
         _trace(ax[0], g["t"], MRAD * g[key], label=key)
         _trace(ax[1], g["t"], MRAD * g[f"{key}_rate"], label=key)
@@ -110,7 +105,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     m = series["/motors/torque"]
     long_run = m["t"][-1] - m["t"][0] > ZOOM_ABOVE_S  # by its length, whatever its sampling rate
     rows = 4 if long_run else 2
-    fig, ax = plt.subplots(rows, 1, figsize=(8, 3 * rows), sharex=not long_run)
+    fig, ax = subplots(rows, 1, figsize=(8, 3 * rows), sharex=not long_run)
     window = _zoom_window(m["t"], m["platform_yaw.applied"]) if long_run else None
     for name in CORRECTION_MOTORS:
         row = 0 if name.startswith("platform") else 1
@@ -136,7 +131,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
     launcher = series["/launcher/state"]
     moves = any(np.any(launcher[f"{b}.{a}_acc"]) for b in ("pedestal", "turret") for a in ("pitch", "tilt"))
     if moves:  # a fixed base has no launcher motion to draw
-        fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+        fig, ax = subplots(2, 2, figsize=(10, 6), sharex=True)
         for col, body in enumerate(("pedestal", "turret")):
             for row, axis in enumerate(("pitch", "tilt")):
                 values = launcher[f"{body}.{axis}_acc"]
@@ -153,7 +148,7 @@ def plot_log(log: Path, out_dir: Path) -> list[Path]:
         fig.suptitle(f"{title}: launcher inertial angular accelerations as logged (world axes)")
         written.append(_save(fig, out_dir / "launcher_accelerations.png"))
 
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = subplots(figsize=(6, 6))
     ax.plot(MRAD * p["reference.yaw"], MRAD * p["reference.pitch"], "k--", label="reference")
     ax.plot(MRAD * p["yaw"], MRAD * p["pitch"], label="platform")
     ax.set_xlabel("ψ_p yaw [mrad]")
@@ -189,7 +184,7 @@ def plot_isolation(curve: dict, title: str, path: Path, label: str = "closed loo
     """The isolation ratio in dB against frequency, of the run (label: its control mode) and, if
     measured, of its control-off companion."""
     f = np.asarray(curve["frequency_hz"])
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, ax = subplots(figsize=(8, 5))
     ax.semilogx(f, curve["isolation_db"], "o-", ms=3, label=label)
     if curve.get("control_off_db"):
         ax.semilogx(f, curve["control_off_db"], "s--", ms=3, label="control off (same seed)")
@@ -235,7 +230,7 @@ def plot_disturbance_rejection(lin, gains, out_dir: Path) -> list[Path]:
         if platform_joint is None:
             continue
         ratio = disturbance_rejection(lin, gains, freqs, base_joint, platform_joint)
-        fig, (magnitude, phase) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        fig, (magnitude, phase) = subplots(2, 1, figsize=(7, 6), sharex=True)
         magnitude.semilogx(freqs, 20 * np.log10(np.abs(ratio)))
         magnitude.set_ylabel("magnitude [dB]")
         magnitude.set_title(f"{base_joint} to {platform_joint} inertial rate, closed loop ({gains.design} LQR)")
@@ -254,7 +249,7 @@ def plot_compare(trajectories, rms, names, out: Path, validity: float) -> list[P
     scale of the nonlinear run and the models that follow it."""
     written = []
     for (amplitude, loop), (t, runs) in trajectories.items():
-        fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        fig, ax = subplots(3, 1, figsize=(8, 8), sharex=True)
         for row, joint in enumerate(("platform_roll", "platform_pitch", "platform_yaw")):
             i = names.index(joint)
             reference = np.abs(runs["nonlinear"][:, i])
@@ -274,7 +269,7 @@ def plot_compare(trajectories, rms, names, out: Path, validity: float) -> list[P
         ax[0].set_title(f"{loop.replace('_', ' ')}, platform released {amplitude:g} rad off (joint angles)")
         path = out / f"trajectories-{loop}-{amplitude:g}.png"
         written.append(_save(fig, path))
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = subplots(figsize=(7, 5))
     for key, values in rms.items():
         amps = sorted(float(a) for a in values)
         kept = [a for a in amps if values[repr(a)] is not None]  # a diverged linear loop has no figure

@@ -55,12 +55,9 @@ def run_case(scenario: str, overrides: list[str], duration: float | None) -> dic
 
 
 def draw(results: dict[str, dict], title: str, path: Path) -> None:
-    import matplotlib
+    from gyromj.figures import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5))
+    fig, (left, right) = subplots(1, 2, figsize=(13, 5))
     for label, r in results.items():
         rms = r["figures"]["platform_rms_error_rad"]
         left.semilogy(r["t"], 1e3 * np.maximum(r["error"], 1e-9), lw=0.6, label=f"{label} (rms {1e3 * rms:.3g} mrad)")
@@ -85,7 +82,6 @@ def draw(results: dict[str, dict], title: str, path: Path) -> None:
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -199,3 +199,25 @@ def test_view_on_a_display_that_does_not_open_is_one_line(tmp_path):
         "gyromj view: the display ':9876' cannot be opened (GLFW cannot initialise on it); check DISPLAY, or use "
         "`gyromj run` for headless runs"
     ]
+
+
+def test_gyromj_leaves_the_programs_plotting_backend_as_it_was(tmp_path):
+    # plots.py called matplotlib.use("Agg") at import (issue 29): a program that imported gyromj lost its
+    # own backend. Figures are drawn without pyplot now; the program's backend survives importing every
+    # module that draws and drawing a log's figures.
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib\n"
+        "matplotlib.use('svg')\n"
+        "import gyromj.plots, gyromj.calibrate, gyromj.accuracy\n"
+        "from gyromj.cli import main\n"
+        "assert main(['run', 'rest', '--duration', '0.05', '--out', 'r.mcap']) == 0\n"
+        "assert main(['plot', 'r.mcap', '--out', 'figures']) == 0\n"
+        "print(matplotlib.get_backend())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == "svg"
+    assert (tmp_path / "figures" / "platform.png").read_bytes().startswith(b"\x89PNG")
