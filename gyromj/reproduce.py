@@ -234,6 +234,31 @@ def commit() -> str:
     return git_commit()
 
 
+LOCK = Path(__file__).resolve().parents[1] / "requirements.lock"  # beside pyproject.toml, in a checkout
+
+
+def environment() -> str:
+    """This environment against requirements.lock (the tested versions, with hashes): the lock's sha256
+    and whether every package it names is installed at its version, or which differ."""
+    import re
+    from importlib import metadata
+
+    if not LOCK.is_file():
+        return "no requirements.lock beside the package (an installed wheel): the environment is not checked"
+    text = LOCK.read_text(encoding="utf-8")
+    differ = []
+    for name, version in re.findall(r"^([A-Za-z0-9_.-]+)==([^\s\\;]+)", text, flags=re.MULTILINE):
+        try:
+            have = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            have = "missing"
+        if have != version:
+            differ.append(f"{name} {have} (locked {version})")
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    state = "every locked version installed" if not differ else "differs: " + ", ".join(differ[:8])
+    return f"requirements.lock `{digest}`: {state}"
+
+
 def _run(cmd: list[str], log: Path) -> tuple[int, float]:
     from gyromj.supervise import bound_to_parent
 
@@ -312,7 +337,8 @@ def write_report(out, results, halved, commands, figures, failures, wall, quick)
         "# Koruba, Dziopa & Krzysztofik (2010), reproduced with gyromj",
         "",
         f"Commit `{commit()}`; parameter hash `{parameter_hash()}` (sha256 of every study's resolved "
-        f"parameter set); {wall / 60:.1f} min on this machine{' — QUICK RUN: shortened studies' if quick else ''}. "
+        f"parameter set); {environment()}; {wall / 60:.1f} min on this machine"
+        f"{' — QUICK RUN: shortened studies' if quick else ''}. "
         "Made by `gyromj reproduce --out DIR`; each command below is what ran (DIR: this folder). The last column is "
         "how much the figure moves when the same command runs with the physics timestep halved "
         f"(`--set {HALVED}`); a move beyond 2 % is flagged.",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -221,3 +222,30 @@ def test_gyromj_leaves_the_programs_plotting_backend_as_it_was(tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[-1] == "svg"
     assert (tmp_path / "figures" / "platform.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_dependencies_are_ranges_whose_lower_bounds_are_the_lock():
+    # issue 29: exact pins forced their versions on anything installed beside gyromj. The ranges' lower
+    # bounds are the tested versions, which requirements.lock installs: a bound moved without re-locking
+    # (scripts/lock) fails here.
+    import re
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    requirements = project["dependencies"] + project["optional-dependencies"]["test"]
+    assert not [r for r in requirements if "==" in r]
+    locked = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (REPO / "requirements.lock").read_text(), re.MULTILINE))
+    for requirement in requirements:
+        name, lower = re.match(r"([A-Za-z0-9_.-]+)>=([^,]+)", requirement).groups()
+        assert locked[name] == lower, requirement
+
+
+def test_the_reproduction_names_the_lock_and_what_differs_from_it(monkeypatch):
+    from importlib import metadata
+
+    from gyromj import reproduce
+
+    real = metadata.version
+    assert "every locked version installed" in reproduce.environment() or "differs" in reproduce.environment()
+    monkeypatch.setattr(metadata, "version", lambda name: "0.0" if name == "numpy" else real(name))
+    assert re.search(r"differs: .*numpy 0\.0 \(locked \d", reproduce.environment())
