@@ -42,9 +42,9 @@ def seconds(name: str, value: Any, *, allow_none: bool = True) -> float | None:
     return float(value)
 
 
-def positive(name: str, value: Any) -> float | None:
-    """A ratio or rate: None, or a finite real number > 0."""
-    if value is None:
+def positive(name: str, value: Any, allow_none: bool = True) -> float | None:
+    """A ratio, rate or step: a finite real number > 0 (or None where the argument may be left out)."""
+    if value is None and allow_none:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ArgumentTypeError(f"{name} must be a number, got {_got(value)}")
@@ -73,10 +73,10 @@ def function(name: str, value: Any) -> Any:
     return value
 
 
-def strings(name: str, value: Any) -> tuple[str, ...]:
+def strings(name: str, value: Any, example: str = "['pedestal.mass=400']") -> tuple[str, ...]:
     """A list or tuple of strings (a lone string is refused: it would be read letter by letter)."""
     if isinstance(value, str) or not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
-        raise ArgumentTypeError(f"{name} must be a list of strings such as ['pedestal.mass=400'], got {_got(value)}")
+        raise ArgumentTypeError(f"{name} must be a list of strings such as {example}, got {_got(value)}")
     return tuple(value)
 
 

@@ -497,7 +497,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     import tomllib
 
     from gyromj.outputs import check_distinct, check_file, replacing, write_text
-    from gyromj.scenario import NAME_PATTERN, NAME_RULE, load, validate
+    from gyromj.scenario import NAME_PATTERN, NAME_RULE, SEED_MAX, load, validate
     from gyromj.spectral import launcher_spectra
 
     if args.fit and not args.out:
@@ -508,8 +508,8 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
                              ("--workers", args.workers, 1), ("--seed", args.seed, 0)):  # fmt: skip
         if value < low:
             raise ValueError(f"{flag} must be >= {low}, got {value}")
-    if args.seed > 2**32 - 1:  # differential evolution's generator takes no more
-        raise ValueError(f"--seed must be at most 2**32 - 1, got {args.seed}")
+    if args.seed > SEED_MAX:  # differential evolution's generator takes no more
+        raise ValueError(f"--seed must be at most {SEED_MAX}, got {args.seed}")
     if not (math.isfinite(args.prior_weight) and 0 <= args.prior_weight <= MAX_PRIOR_WEIGHT):
         raise ValueError(f"--prior-weight must be a number from 0 to {MAX_PRIOR_WEIGHT:g}, got {args.prior_weight:g}")
     cores = os.cpu_count() or 1

@@ -217,6 +217,8 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path, show: bool = Tr
     details: dict[str, Any] = {}
     trajectories: dict[str, Any] = {}
     progress = Progress("compare", len(amplitudes) * len(LOOPS), "cases (amplitude, loop)", show=show)
+    unit = "x the excitation" if s.excitation.kind == "pedestal" else "rad"  # (as cmd_compare names them)
+    done = 0
     for amplitude in amplitudes:
         for loop in LOOPS:
             closed = loop == "closed_loop"
@@ -236,7 +238,8 @@ def run_compare(s: Scenario, amplitudes: list[float], out: Path, show: bool = Tr
                 details[f"{model}_{loop}@{amplitude!r}"] = figures
             trajectories[(amplitude, loop)] = (t, {"nonlinear": x_nl, **runs})
             write_mcap(out / f"compare-{loop}-{amplitude:g}.mcap", t, {"nonlinear": x_nl, **runs}, names, case)
-            progress(len(trajectories), f"amplitude {amplitude:g} rad, {loop.replace('_', ' ')}")
+            done += 1
+            progress(done, f"amplitude {amplitude:g} {unit}, {loop.replace('_', ' ')}")
     trusted = []
     for a in sorted(amplitudes):  # the largest amplitude up to which every one is within 10 %
         value = rms["engine_closed_loop"][repr(a)]

@@ -34,7 +34,7 @@ from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene, set_platform_attitude
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import Followers, RoadProfile, road_followers
-from gyromj.summary import GyroDriftFigures, Part, PeakFigures
+from gyromj.summary import NO_ROTOR, GyroDriftFigures, Part, PeakFigures
 
 
 class Component(Protocol):
@@ -165,7 +165,7 @@ class GyroDrift:
     def summary(self) -> GyroDriftFigures:
         d = self.data
         if self.start_axes is None or d is None or not self.joints or d.time <= self.start_time:
-            return GyroDriftFigures(None, "no rotor, or no simulated time")
+            return GyroDriftFigures(None, NO_ROTOR)
         if self.moved_by_design:
             return GyroDriftFigures(None, self.moved_by_design)
         if d.time - self.start_time < self.SHORTEST_S - 1e-9:

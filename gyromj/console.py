@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gyromj.summary import GyroDriftFigures, PeakFigures, RunSummary
+from gyromj.summary import NO_ROTOR, GyroDriftFigures, PeakFigures, RunSummary
 
 STATE_SOURCES = {
     "ideal": "the ideal sensors",
@@ -33,8 +33,8 @@ def summary_lines(summary: RunSummary) -> list[str]:
     control = summary.part(ControlFigures)
     if control is None:  # said, not left to guess: a scenario file without [control] runs so
         lines.append(
-            "  control off (control.mode = 'none', the default of a scenario without a [control] section): the "
-            "correction motors apply nothing; --set control.mode=both for the paper's control"
+            "  control off (control.mode = 'none', also the default of a scenario file without a [control] "
+            "section): the correction motors apply nothing; --set control.mode=both for the paper's control"
         )
     if control is not None:
         if control.mode == "feedforward":  # the programmed control alone: no LQR acts (its gains go unused)
@@ -86,7 +86,7 @@ def summary_lines(summary: RunSummary) -> list[str]:
             "  rotor spin axes' drift in space [mrad/min]: "
             + ", ".join(f"{k} {1e3 * v:.3g}" for k, v in drift.rad_per_min.items())
         )
-    elif drift is not None and drift.reason != "no rotor, or no simulated time":
+    elif drift is not None and drift.reason != NO_ROTOR:
         lines.append(f"  rotor spin axes' drift in space: not measured ({drift.reason})")
     salvo = summary.part(SalvoFigures)
     if salvo is not None:

@@ -427,7 +427,10 @@ INERTIA_PARAMETERS = {
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
     try:
-        with quiet_empty_prefix():
+        # the compiler's warnings reach MuJoCo's warning callback (engine_warnings, or its default handler)
+        # and the bindings' Python UserWarning too: the second would say each twice
+        with quiet_empty_prefix(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
             return spec.compile()
     except ValueError as exc:
         text = str(exc)
@@ -470,7 +473,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     from gyromj import arguments
 
     arguments.instance("s", s, Scenario, " (gyromj.load_scenario(name) reads one)")
-    lock = arguments.strings("lock", lock)
+    lock = arguments.strings("lock", lock, "['platform_yaw']")
     held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
     if s.missiles.launch_count:  # a salvo needs the rails, also on a held launcher
         held = tuple(j for j in held if not j.endswith("_rail"))

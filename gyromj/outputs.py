@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import os
 import shutil
 import subprocess
@@ -388,6 +389,7 @@ def default_log_path(scenario_name: str, folder: Path = Path("runs")) -> Path:
     return path
 
 
+@functools.cache  # (once a process: every log of a command, a comparison's too, records it)
 def git_commit() -> str:
     """The commit the running package is, truthfully: its hash when the package's own files are tracked
     files of a git checkout (an editable install, or the clone's root), followed by " (with uncommitted

@@ -175,7 +175,8 @@ def _isolation_curve(curve) -> dict | None:
         values = curve.get(key)
         if key == "control_off_db" and not values:
             continue
-        if not isinstance(values, list) or len(values) != n or any(number(v) is None for v in values):
+        numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values or ())
+        if not isinstance(values, list) or len(values) != n or not numbers:
             return None
     return curve
 

@@ -20,17 +20,17 @@ def eta_text(elapsed_s: float, done: int, total: int) -> str:
 
 class Progress:
     """``progress(done, note="")`` after each step of ``total``: prints ``label: done/total unit, N s,
-    about M s left; note``. show=False prints nothing (a worker, a quiet caller)."""
+    about M s left; note``. show=False prints nothing (a worker, a quiet caller); clock: seconds (a test's)."""
 
-    def __init__(self, label: str, total: int, unit: str = "", show: bool = True):
-        self.label, self.total, self.unit, self.show = label, total, unit, show
-        self.started = time.perf_counter()
-        self.tty = show and sys.stderr.isatty()
+    def __init__(self, label: str, total: int, unit: str = "", show: bool = True, clock=time.perf_counter):
+        self.label, self.total, self.unit, self.show, self.clock = label, total, unit, show, clock
+        self.started = clock()
+        self.tty = show and sys.stderr is not None and sys.stderr.isatty()
 
     def __call__(self, done: int, note: str = "") -> None:
         if not self.show:
             return
-        elapsed = time.perf_counter() - self.started
+        elapsed = self.clock() - self.started
         unit = f" {self.unit}" if self.unit else ""
         line = f"  {self.label}: {done}/{self.total}{unit}, {elapsed:.0f} s{eta_text(elapsed, done, self.total)}"
         line += f"; {note}" if note else ""

@@ -48,6 +48,10 @@ NAME_RULE = "letters, digits, '-', '_' and '.', starting with a letter or digit"
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 
 
+# The largest seed numpy's generators (and scipy's searches) take
+SEED_MAX = 2**32 - 1
+
+
 class Scenario(Section):
     """A complete, validated run description."""
 
@@ -55,7 +59,7 @@ class Scenario(Section):
     description: str = q("", "-", "one line shown by `gyromj scenarios`")
     duration: float = q(2.0, "s", "simulated time", gt=0)
     seed: int = q(0, "-", "seed of every random choice in the run (numpy's generators take 0 to 2**32 - 1)", ge=0,
-                  le=2**32 - 1)  # fmt: skip
+                  le=SEED_MAX)  # fmt: skip
     fixed_base: bool = q(False, "-", "hold the whole launcher still (the gyro platform on a fixed base)")
     sim: Sim = Field(default_factory=Sim)
     road: Road = Field(default_factory=Road)

@@ -30,6 +30,7 @@ import numpy as np
 from scipy import signal
 
 from gyromj.controllers.linearize import centred, default_joints, frictionless_copy, linearize
+from gyromj.errors import ConfigError
 from gyromj.model import Scene, build, sensor_slice
 from gyromj.names import CORNERS, GYRO_GIMBALS, PLATFORM_JOINTS, SPIN_JOINTS
 from gyromj.road import coherence, iso8608_psd
@@ -84,6 +85,11 @@ def launcher_model(s: Scenario, aboard: int | None = None, scene: Scene | None =
         depart(m, d, name)
     joints = default_joints(m)
     lin = linearize(scene, data=d, joints=joints, actuators=[])
+    if not np.isfinite(lin.A).all():  # (scipy's "Array must not contain infs or NaNs" further on)
+        raise ConfigError(
+            "the launcher's linear model is not finite: a mass, inertia or stiffness so far out of range that "
+            "the engine's linearisation overflows; check the scenario's launcher parameters"
+        )
     dofs = np.array([m.joint(j).dofadr[0] for j in joints])
     qadr = np.array([m.joint(j).qposadr[0] for j in joints])
     n = len(joints)

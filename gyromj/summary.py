@@ -122,6 +122,9 @@ class PeakFigures(Part):
         return {"peak_angle_rad": dict(self.angle_rad), "peak_torque_nm": dict(self.torque_nm)}
 
 
+NO_ROTOR = "no rotor, or no simulated time"
+
+
 @dataclass(frozen=True)
 class GyroDriftFigures(Part):
     """rad_per_min: each rotor's spin axis, the angle it turned through in space over the run divided by

@@ -230,8 +230,9 @@ def check_sweep_folder(out: Path, runs: list[SweepRun]) -> Path:
         raise LogPathError(f"--out {out}: exists and is a file, not a folder")
     for name in (RESULTS, MANIFEST, "runs", "logs"):  # what the sweep writes there, each of its own kind
         where = out / name
-        if where.exists() and where.is_dir() != (name in ("runs", "logs")):
-            kind = "a folder" if name in ("runs", "logs") else "a file"
+        folder = name in ("runs", "logs")
+        if where.exists() and not (where.is_dir() if folder else where.is_file()):
+            kind = "a folder" if folder else "a regular file"
             raise LogPathError(f"--out {out}: {name} is not {kind} as the sweep writes it; move it away")
     manifest = out / MANIFEST
     ids = sorted(r.run_id for r in runs)

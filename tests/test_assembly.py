@@ -554,15 +554,18 @@ def test_ctrl_c_inside_a_start_up_step_that_catches_every_exception_is_still_an_
     assert "recording" not in err
 
 
-@pytest.mark.parametrize("after_s", [0.3, 1.5])
+@pytest.mark.parametrize("after_s", [0.3, 3.0])
 def test_sigterm_of_any_command_is_one_line_and_exit_143(tmp_path, after_s):
-    # a command without a run loop of its own (linearize) died by the signal (exit -15) before
-    proc = subprocess.Popen([GYROMJ, "linearize", "battlefield"], cwd=tmp_path, stdout=subprocess.PIPE,
+    # a command without a run loop of its own died by the signal (exit -15) before: compare (its linear
+    # models and nonlinear runs take about a minute here, far longer than the 3 s anywhere), in its
+    # imports and mid-work
+    proc = subprocess.Popen([GYROMJ, "compare", "release", "--out", "cmp"], cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_terminal_like)  # fmt: skip
     time.sleep(after_s)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 143, err
-    assert [line for line in err.splitlines() if line.strip()] == ["gyromj linearize: interrupted by SIGTERM"] or (
-        "interrupted by SIGTERM while starting" in err
-    ), err
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("  compare: ")]
+    assert lines in (["gyromj compare: interrupted by SIGTERM"], ["gyromj: interrupted by SIGTERM while starting: "
+                                                                  "nothing was done"]), err  # fmt: skip
+    assert not (tmp_path / "cmp").exists()  # the folder output never appeared

@@ -162,7 +162,7 @@ def test_a_scenario_without_a_control_section_says_its_control_is_off(tmp_path):
     mine.write_text('name = "mine"\nduration = 0.02\n')
     status, out, err = call(["run", str(mine), "--no-log"])
     assert status == 0, err
-    assert "control off (control.mode = 'none', the default of a scenario without a [control] section)" in out
+    assert "control off (control.mode = 'none', also the default of a scenario file without a [control] section)" in out
     status, out, _ = call(["run", str(mine), "--no-log", "--set", "control.mode=both"])
     assert status == 0 and "control off (control.mode" not in out
 
@@ -172,8 +172,7 @@ def test_progress_tells_the_time_left_at_the_pace_so_far(monkeypatch, capsys):
     import gyromj.progress as progress
 
     clock = iter([100.0, 106.0, 112.0, 130.0])
-    monkeypatch.setattr(progress.time, "perf_counter", lambda: next(clock))
-    shown = progress.Progress("study", 3, "runs")
+    shown = progress.Progress("study", 3, "runs", clock=lambda: next(clock))
     shown(1)
     shown(2, "h = 1e-4 s")
     shown(3)

@@ -309,8 +309,8 @@ def test_the_free_base_model_gives_the_full_scenes_inverse_dynamics(rate, accele
 
 
 @pytest.mark.parametrize(("name", "overrides", "reason"), [
-    ("conical-scan", ["duration=1.0"], "commanded along a cone"),
-    ("release", ["duration=1.0"], "starts away from its held attitude"),
+    ("conical-scan", ["duration=0.05"], "commanded along a cone"),  # (decided before the run's length)
+    ("release", ["duration=0.05"], "starts away from its held attitude"),
     ("rest", ["duration=0.3"], "shorter than 1 s"),
 ])  # fmt: skip
 def test_no_drift_is_reported_where_the_rotors_turn_by_design_or_the_run_is_too_short(name, overrides, reason):

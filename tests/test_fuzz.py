@@ -424,14 +424,21 @@ def test_many_values_run_or_are_refused_in_one_line(workdir, case):
 
 def _options(command: str) -> list[tuple[str, bool]]:
     """A subcommand's options as (flag, takes a value), from the parser itself."""
+    import argparse
+
     from gyromj.cli import make_parser
 
     parser = make_parser().subcommands[command]
+    if command == "calibrate":  # a study with its own arguments; its --fit search would run for minutes
+        from gyromj.calibrate import add_arguments
+
+        parser = argparse.ArgumentParser(add_help=False)
+        add_arguments(parser)
     return [(a.option_strings[-1], a.nargs != 0) for a in parser._actions if a.option_strings and "-h" not in
-            a.option_strings]  # fmt: skip
+            a.option_strings and "--fit" not in a.option_strings]  # fmt: skip
 
 
-HUNTED = ["run", "params", "linearize", "export-mjcf", "info", "plot", "paper-model", "scenarios"]
+HUNTED = ["run", "params", "linearize", "export-mjcf", "info", "plot", "paper-model", "scenarios", "calibrate"]
 NASTY = st.one_of(
     st.text(max_size=16),
     st.sampled_from(["", "-1", "0", "1e400", "nan", "-inf", "bump", "rest", "notes.txt", "/dev/full", "/dev/null",
@@ -458,9 +465,13 @@ def command_line(draw):
 @RUNS
 @given(command_line())
 def test_any_command_line_is_done_or_refused_in_one_line(workdir, argv):
-    before = {p.name: p.read_bytes() for p in Path(".").iterdir() if p.is_file()}
-    status, _, err = call(argv)
-    assert_no_fault(status, err)
-    assert {k: v for k, v in ((p.name, p.read_bytes()) for p in Path(".").iterdir() if p.is_file()) if k in before} == (
-        before
-    )  # nothing that was there changed (no --force replaces a file that is not the command's output)
+    # each example in a folder of its own, with the user's file: an earlier example's output is not this one's
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        os.chdir(folder)
+        Path("notes.txt").write_text("not a log\n")
+        status, _, err = call(argv)
+        assert_no_fault(status, err)
+        assert Path("notes.txt").read_text() == "not a log\n" or "--force" in argv
+        os.chdir(workdir)

@@ -583,3 +583,19 @@ def test_info_reads_a_crafted_logs_metadata_without_failing(tmp_path, capsys, da
         writer.finish()
     assert main(["info", str(path)]) == 0
     assert "closed     yes" in capsys.readouterr().out
+
+
+def test_plot_draws_the_isolation_curve_a_summary_holds(bump_log, tmp_path):
+    # (the crafted cases above only refuse curves: a check that refused every curve would pass them)
+    curve = {
+        "frequency_hz": [1.0, 2.0, 5.0],
+        "isolation_db": [-20.0, -25.0, -31.0],
+        "control_off_db": [-5.0, -8.0, -9.0],
+    }
+    _with_metadata(bump_log[0], tmp_path / "c.mcap", {"gyromj.summary": {"isolation_curve_db": json.dumps(curve)}})
+    assert main(["plot", str(tmp_path / "c.mcap"), "--out", str(tmp_path / "figures")]) == 0
+    assert (tmp_path / "figures" / "isolation.png").read_bytes().startswith(b"\x89PNG")
+    text = {"frequency_hz": ["1", "2"], "isolation_db": ["-20", "-25"]}  # numbers as text: not a curve gyromj writes
+    _with_metadata(bump_log[0], tmp_path / "t.mcap", {"gyromj.summary": {"isolation_curve_db": json.dumps(text)}})
+    assert main(["plot", str(tmp_path / "t.mcap"), "--out", str(tmp_path / "text")]) == 0
+    assert not (tmp_path / "text" / "isolation.png").exists()

@@ -198,12 +198,10 @@ def test_the_fit_writes_the_point_it_found_inside_the_bounds(tmp_path, capsys):
         assert values[b.key] == pytest.approx(fit["parameters"][b.key]["value"], rel=1e-9), b.key
     assert "parameters outside their bounds (docs/sources.md §4): none" in capsys.readouterr().out
     # no round-off noise in the file (0.30000000000000004 before): each fitted value to FIT_DIGITS digits
-    from gyromj.calibrate import FIT_DIGITS
-
     found = tomllib.loads(out.read_text())
     written = [v for table in found.values() if isinstance(table, dict) for value in table.values()
                for v in (value if isinstance(value, list) else [value]) if isinstance(v, float)]  # fmt: skip
-    assert written and all(float(f"{v:.{FIT_DIGITS}g}") == v for v in written)
+    assert written and all(float(f"{v:.6g}") == v for v in written)  # at most 6 significant digits
 
 
 def test_parameters_outside_their_bounds_are_listed(tmp_path, capsys):

@@ -146,5 +146,5 @@ def test_a_resumed_sweep_runs_again_the_runs_whose_records_were_edited_or_damage
     (out / "results.csv").unlink()
     (out / "results.csv").mkdir()
     assert main(args) == 2
-    assert "results.csv is not a file as the sweep writes it" in capsys.readouterr().err
+    assert "results.csv is not a regular file as the sweep writes it" in capsys.readouterr().err
     assert (out / "results.csv").is_dir() and not list(out.glob("*.partial"))

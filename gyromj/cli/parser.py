@@ -204,12 +204,15 @@ def main(argv: list[str] | None = None) -> int:
     and a fault of gyromj itself 1 with one line naming it; never a traceback."""
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv else "gyromj"
-    stdout = sys.stdout
+    stdout, stderr = sys.stdout, sys.stderr
     if stdout is not None:  # None: the process was started with its standard output closed
         sys.stdout = _Guarded(stdout, "standard output")
+    if stderr is not None:  # a remark that cannot be written is dropped, not the command's failure
+        sys.stderr = _Guarded(stderr, "standard error", drop=True)
     try:
         if command in studies.OWN_PARSERS:  # their own --help: the arguments go to the study whole
-            status = studies.OWN_PARSERS[command](argv[1:])
+            with _engine_heard(command), _warnings_said_once():
+                status = studies.OWN_PARSERS[command](argv[1:])
         else:
             parser = make_parser()
             args, extra = parser.parse_known_args(argv)
@@ -248,40 +251,47 @@ def main(argv: list[str] | None = None) -> int:
         _drop_standard_output(stdout)
         _say(f"{_who(command)}: {exc}")
         return EXIT_WRITE_FAILED
-    except OSError as exc:  # a file that cannot be read or written where no command expected it
-        where = f"{exc.filename}: " if exc.filename else ""
-        _say(f"{_who(command)}: {where}{exc.strerror or exc}")
+    except OSError as exc:
+        if not exc.filename:  # an I/O error of no named file is one no command expected: a fault of gyromj
+            return _fault_status(command, exc)
+        _say(f"{_who(command)}: {exc.filename}: {exc.strerror or exc}")  # a named file that could not be used
         return EXIT_WRITE_FAILED
-    except RecursionError:  # an input nested deeper than Python reads (each reader names its own)
-        _say(f"{_who(command)}: an input is nested too deeply to be read")
-        return EXIT_BAD_INPUT
     except Exception as exc:
         # Ctrl-C while a compiled extension initialises (import mujoco) surfaces as its ImportError
         if (stopped := _caused_by_interrupt(exc)) is not None:
             return _interrupted(command, stopped)
-        if os.environ.get("GYROMJ_TRACEBACK"):
-            raise
-        hint = "GYROMJ_TRACEBACK=1 shows the traceback"
-        _say(f"{_who(command)}: internal error, please report it: {_fault(exc)} ({hint})")
-        return EXIT_FAULT
+        return _fault_status(command, exc)  # (a RecursionError too: every reader names its own input)
     finally:
         if isinstance(sys.stdout, _Guarded):
             sys.stdout = stdout
+        if isinstance(sys.stderr, _Guarded):
+            sys.stderr = stderr
+
+
+def _fault_status(command: str, exc: BaseException) -> int:
+    """A fault of gyromj itself: one line naming it, exit 1 (GYROMJ_TRACEBACK=1 raises it instead)."""
+    if os.environ.get("GYROMJ_TRACEBACK"):
+        raise exc
+    _say(f"{_who(command)}: internal error, please report it: {_fault(exc)} (GYROMJ_TRACEBACK=1 shows the traceback)")
+    return EXIT_FAULT
 
 
 class _Guarded:
     """A text stream whose write errors (a full disk, a closed pipe's EIO) are the command's own
-    OutputWriteError naming the stream; a closed pipe stays BrokenPipeError (the reader stopped)."""
+    OutputWriteError naming the stream; a closed pipe stays BrokenPipeError (the reader stopped). drop:
+    write errors are dropped instead (standard error: a remark that cannot be written fails nothing)."""
 
-    def __init__(self, stream, name: str):
-        self._stream, self._name = stream, name
+    def __init__(self, stream, name: str, drop: bool = False):
+        self._stream, self._name, self._drop = stream, name, drop
 
     def _guard(self, call, *args):
         try:
             return call(*args)
-        except BrokenPipeError:
-            raise
         except OSError as exc:
+            if self._drop:  # (standard error: its remarks are not the command's work)
+                return None
+            if isinstance(exc, BrokenPipeError):
+                raise
             raise OutputWriteError(f"{self._name} cannot be written ({exc.strerror or exc})") from None
 
     def write(self, text: str) -> int:

@@ -131,4 +131,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             return 128 + stop.received
         for line in files:
             print(line)
+    if stop.received is not None:  # a signal as the last lines were printed: the run and its outputs are done
+        name = signal.Signals(stop.received).name
+        print(f"gyromj run: interrupted by {name} after the run completed; its outputs are complete", file=sys.stderr)
+        return 128 + stop.received
     return 0

@@ -30,8 +30,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
         seeds = tuple(int(x) for x in args.seeds.split(","))
     except ValueError:
         raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
-    if any(not 0 <= seed <= 2**32 - 1 for seed in seeds):  # the scenario's seed rule
-        raise ValueError(f"--seeds must be integers from 0 to 2**32 - 1, got {args.seeds!r}")
+    from gyromj.scenario import SEED_MAX
+
+    if any(not 0 <= seed <= SEED_MAX for seed in seeds):  # the scenario's seed rule
+        raise ValueError(f"--seeds must be integers from 0 to {SEED_MAX}, got {args.seeds!r}")
     if args.evaluations < 1:
         raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
     out = output_file(args.out or f"{s.name}.weights.toml", "--out", args, (".toml",))

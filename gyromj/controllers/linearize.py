@@ -122,11 +122,13 @@ def linearize(
     m = scene.model
     arguments.optional("data", data, mujoco.MjData, " (scene.make_data())")
     for name, step in (("eps", eps), ("eps_velocity", eps_velocity), ("eps_control", eps_control)):
-        arguments.positive(name, step)
+        arguments.positive(name, step, allow_none=False)
     base = data if data is not None else scene.make_data()
-    joints = list(arguments.strings("joints", joints)) if joints is not None else default_joints(m)
+    joints = (
+        list(arguments.strings("joints", joints, "['platform_pitch']")) if joints is not None else default_joints(m)
+    )
     names = [m.actuator(i).name for i in range(m.nu)]
-    actuators = (list(arguments.strings("actuators", actuators)) if actuators is not None
+    actuators = (list(arguments.strings("actuators", actuators, "['platform_pitch']")) if actuators is not None
                  else [a for a in names if a not in SPIN_JOINTS])  # fmt: skip
     known = {m.joint(i).name for i in range(m.njnt)}
     for given, have, what in ((joints, known, "joints"), (actuators, set(names), "actuators")):
