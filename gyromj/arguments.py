@@ -13,12 +13,18 @@ import os
 from pathlib import Path
 from typing import Any
 
-from gyromj.errors import ArgumentTypeError, ConfigError
+from gyromj.errors import ArgumentTypeError, ConfigError, echo
 
 
 def _got(value: Any) -> str:
-    text = repr(value)
-    return f"{type(value).__name__} {text if len(text) <= 60 else text[:57] + '...'}"
+    return f"{type(value).__name__} {echo(repr(value), 60)}"
+
+
+def scenario(name: str, value: Any):
+    """A gyromj Scenario (the argument every entry point takes first)."""
+    from gyromj.scenario import Scenario
+
+    return instance(name, value, Scenario, " (gyromj.load_scenario(name) reads one)")
 
 
 def instance(name: str, value: Any, kind: type, hint: str = "") -> Any:
@@ -31,26 +37,21 @@ def optional(name: str, value: Any, kind: type, hint: str = "") -> Any:
     return None if value is None else instance(name, value, kind, hint)
 
 
-def seconds(name: str, value: Any, *, allow_none: bool = True) -> float | None:
-    """A time [s]: a finite real number > 0 (None where the argument may be left out)."""
+def positive(name: str, value: Any, allow_none: bool = True, unit: str = "") -> float | None:
+    """A time, ratio, rate or step: a finite real number > 0 [unit] (or None where the argument may be
+    left out)."""
     if value is None and allow_none:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ArgumentTypeError(f"{name} must be a number of seconds, got {_got(value)}")
+        raise ArgumentTypeError(f"{name} must be a number{' of ' + unit if unit else ''}, got {_got(value)}")
     if not (math.isfinite(value) and value > 0):
-        raise ConfigError(f"{name} must be finite and greater than 0 [s], got {value!r}")
+        raise ConfigError(f"{name} must be finite and greater than 0{f' [{unit}]' if unit else ''}, got {value!r}")
     return float(value)
 
 
-def positive(name: str, value: Any, allow_none: bool = True) -> float | None:
-    """A ratio, rate or step: a finite real number > 0 (or None where the argument may be left out)."""
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ArgumentTypeError(f"{name} must be a number, got {_got(value)}")
-    if not (math.isfinite(value) and value > 0):
-        raise ConfigError(f"{name} must be finite and greater than 0, got {value!r}")
-    return float(value)
+def seconds(name: str, value: Any) -> float | None:
+    """A time [s]: None, or a finite real number > 0."""
+    return positive(name, value, unit="s")
 
 
 def flag(name: str, value: Any) -> bool:

@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numba
 
+from gyromj.errors import echo
 from gyromj.supervise import in_worker
 
 NO_CACHE = (
@@ -69,7 +70,7 @@ class RepairingCache:
         with contextlib.suppress(Exception):  # an index that cannot even be rewritten: compiled in memory
             self._cache.flush()
         if not _bad_cache_said and not in_worker():
-            print(BAD_CACHE.format(reason=f"{type(exc).__name__}: {exc}"[:120]), file=sys.stderr)
+            print(BAD_CACHE.format(reason=echo(f"{type(exc).__name__}: {exc}", 120)), file=sys.stderr)
             _bad_cache_said = True
 
     def load_overload(self, sig, target_context):

@@ -2,9 +2,10 @@
 
 
 def echo(text: object, limit: int = 100) -> str:
-    """A user's input as a message repeats it: cut to a readable length (an input may be megabytes)."""
+    """Text a message repeats (a user's input, a log's value, an exception's words): cut to a readable
+    length (an input may be megabytes), saying how long it was."""
     text = str(text)
-    return text if len(text) <= limit else f"{text[: limit - 20]}...({len(text)} characters)"
+    return text if len(text) <= limit else f"{text[: max(limit - 20, 1)]}...({len(text)} characters)"
 
 
 class ConfigError(ValueError):

@@ -18,6 +18,7 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 
 from gyromj.arguments import not_a_file
+from gyromj.errors import echo
 from gyromj.mcaplog import EPOCH_NS, METADATA_PARAMETERS, METADATA_RUN, METADATA_SUMMARY
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -126,8 +127,7 @@ def number(value: Any) -> float | None:
 
 def shown(value: Any, limit: int = 240) -> str:
     """A metadata value as text, cut to a line (a crafted log's may be huge)."""
-    text = value if isinstance(value, str) else repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return echo(value if isinstance(value, str) else repr(value), limit)
 
 
 def describe(info: LogInfo) -> str:

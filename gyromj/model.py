@@ -472,7 +472,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
     from gyromj import arguments
 
-    arguments.instance("s", s, Scenario, " (gyromj.load_scenario(name) reads one)")
+    arguments.scenario("s", s)
     lock = arguments.strings("lock", lock, "['platform_yaw']")
     held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
     if s.missiles.launch_count:  # a salvo needs the rails, also on a held launcher

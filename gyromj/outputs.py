@@ -69,9 +69,15 @@ def _check_parent(path: Path, flag: str) -> None:
         raise LogPathError(f"{flag} {path}: files cannot be created in {str(parent)!r} ({exc.strerror})") from None
 
 
-# What the temporary names add to an output's name: ".NAME.PID.tmp" (a pid has at most 7 digits on Linux)
-# and "NAME.partial"
-TEMPORARY_NAME_EXTRA = 13
+def temporary_path(path: Path) -> Path:
+    """Where an output is written before it is complete: ``.NAME.PID.tmp`` beside it (hidden, this
+    process's own)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+# What the temporary names add to an output's name (a pid has at most 7 digits on Linux; "NAME.partial"
+# adds less)
+TEMPORARY_NAME_EXTRA = len(temporary_path(Path("x")).name) - len("x") - len(str(os.getpid())) + 7
 
 
 def _check_name(path: Path, flag: str) -> None:
@@ -212,7 +218,7 @@ def replacing(path: Path, force: bool = False) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` to write; on success it is published in place of
     ``path``; on failure it is removed and ``path`` is untouched."""
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary = temporary_path(path)
     try:
         yield temporary
         publish(temporary, path, force)
@@ -302,7 +308,7 @@ def replacing_folder(
     told of them, so that old files are not taken for new ones; the files of ``keep``, the command's
     inputs, are never replaced); on failure it is removed."""
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary = temporary_path(path)
     shutil.rmtree(temporary, ignore_errors=True)
     temporary.mkdir()
     try:

@@ -288,7 +288,7 @@ def run_scenario(
     from gyromj.simulate import RunResult, loop
     from gyromj.supervise import StopAtStartUp, interruptible
 
-    s = _checked_scenario(scenario)
+    s = arguments.scenario("scenario", scenario)
     arguments.flag("companions", companions)
     arguments.optional("log", log, LogOptions)
     record_pedestal = arguments.path("record_pedestal", record_pedestal)
@@ -378,13 +378,6 @@ def load_kernels() -> None:
     compiled.warm_up()
 
 
-def _checked_scenario(scenario: Any) -> Scenario:
-    from gyromj.scenario import Scenario
-
-    hint = " (gyromj.load_scenario(name) reads one)"
-    return arguments.instance("scenario", scenario, Scenario, hint)
-
-
 def run(
     scenario: Scenario,
     *,
@@ -423,7 +416,7 @@ def run_study(
     the prescribed excitation is scaled over).
     Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
     """
-    scenario, duration = _checked_scenario(scenario), arguments.seconds("duration", duration)
+    scenario, duration = arguments.scenario("scenario", scenario), arguments.seconds("duration", duration)
     s = scenario if duration is None else scenario.model_copy(update={"duration": duration})
     options = {"log": log, "record_pedestal": record_pedestal, "force": force, "stop": stop, "announce": announce}
     return run_scenario(s, **options).summary

@@ -20,7 +20,6 @@ import io
 import itertools
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -305,9 +304,10 @@ def sweep(
                 except Exception as exc:  # the worker itself died
                     result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": 0.0}
                 record = {"run_id": r.run_id, "seed": r.seed, "values": list(r.values), **result}
-                path = out / "runs" / f"{r.run_id}.json"
-                path.with_suffix(".partial").write_text(json.dumps(record, indent=1, default=str))
-                os.replace(path.with_suffix(".partial"), path)
+                from gyromj.outputs import write_text
+
+                # (force: a record of an earlier try of this run, failed or unreadable, is the sweep's own)
+                write_text(out / "runs" / f"{r.run_id}.json", json.dumps(record, indent=1, default=str), force=True)
                 write_table(out, grid_keys, ids)
                 progress(result["status"])
     except BaseException:

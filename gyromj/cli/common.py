@@ -15,6 +15,7 @@ from pathlib import Path
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 128 + 2  # SIGINT
+EXIT_TERMINATED = 128 + 15  # SIGTERM
 EXIT_WRITE_FAILED = 4
 EXIT_FAULT = 1  # a fault of gyromj itself (one line; GYROMJ_TRACEBACK=1 for its traceback)
 

@@ -21,10 +21,11 @@ from gyromj.cli.common import (
     EXIT_DIVERGED,
     EXIT_FAULT,
     EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
     EXIT_WRITE_FAILED,
     Parser,
 )
-from gyromj.errors import OutputWriteError, PhysicsError
+from gyromj.errors import OutputWriteError, PhysicsError, echo
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -320,7 +321,7 @@ def _fault(exc: BaseException) -> str:
     frames = traceback.extract_tb(exc.__traceback__)
     where = f" at {Path(frames[-1].filename).name}:{frames[-1].lineno}" if frames else ""
     text = str(exc).splitlines()[0] if str(exc) else ""
-    return f"{type(exc).__name__}{where}" + (f": {text[:200]}" if text else "")
+    return f"{type(exc).__name__}{where}" + (f": {echo(text, 200)}" if text else "")
 
 
 def _caused_by_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
@@ -338,7 +339,7 @@ def _interrupted(command: str, exc: KeyboardInterrupt) -> int:
 
     if isinstance(exc, Terminated):
         _say(f"{_who(command)}: interrupted by SIGTERM")
-        return 128 + 15
+        return EXIT_TERMINATED
     _say(f"{_who(command)}: interrupted by SIGINT")
     return EXIT_INTERRUPTED
 
