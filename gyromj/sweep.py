@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from gyromj.errors import ConfigError
+from gyromj.progress import eta_text
 from gyromj.scenario import Scenario, load
 
 RESULTS = "results.csv"
@@ -130,7 +131,8 @@ def execute(raw: dict[str, Any], log_path: str | None) -> dict[str, Any]:
 
 
 class Progress:
-    """A progress bar on stderr (one line per finished run when stderr is not a terminal)."""
+    """A progress bar on stderr (one line per finished run when stderr is not a terminal), with the time
+    left as every long command gives it (gyromj.progress.eta_text)."""
 
     def __init__(self, total: int, skipped: int, enabled: bool = True):
         self.total, self.skipped, self.done, self.failed = total, skipped, 0, 0
@@ -147,11 +149,10 @@ class Progress:
         width = 30
         filled = int(width * finished / max(self.total, 1))
         elapsed = time.perf_counter() - self.start
-        left = elapsed / self.done * (self.total - finished) if self.done else float("nan")
         line = (
             f"[{'#' * filled}{'.' * (width - filled)}] {finished}/{self.total} runs "
             f"({self.failed} failed, {self.skipped} already done), {elapsed:.0f} s"
-            + (f", about {left:.0f} s left" if self.done and finished < self.total else "")
+            + eta_text(elapsed, self.done, self.total - self.skipped)  # (the pace of this sweep's own runs)
         )
         if self.tty:
             print("\r" + line, end="\n" if finished == self.total else "", file=sys.stderr, flush=True)
