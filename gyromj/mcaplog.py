@@ -41,7 +41,7 @@ from foxglove.mcap import MCAPWriteOptions
 
 import foxglove
 from gyromj.controllers.record import ControlRecord
-from gyromj.errors import PhysicsError
+from gyromj.errors import ConfigError, PhysicsError
 from gyromj.foxscene import DEFAULT_MAGNIFICATION, TransformTree, magnified_scene_update, scene_update
 from gyromj.model import Scene, quiet_empty_prefix
 from gyromj.outputs import (
@@ -428,7 +428,15 @@ class McapLog:
             self.conn.close()
             self.claim.release()
         if self.destination(state) == self.path:
-            publish(self.writing, self.path, self.force)
+            try:
+                publish(self.writing, self.path, self.force)
+            except OSError as exc:
+                if isinstance(exc, OutputWriteError | ConfigError):  # (Appeared says where the log is kept)
+                    raise
+                raise OutputWriteError(
+                    f"{self.path}: could not be written ({exc.strerror or exc}); the closed log is kept as "
+                    f"{self.writing}"
+                ) from None
         self.state = state
 
     def finish(self, summary: RunSummary) -> RunSummary:

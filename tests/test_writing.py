@@ -22,10 +22,11 @@ QUICK = ["--duration", "0.05"]
 OLD = b"the user's own file, not an output of this command"
 
 
-def _log(folder: Path) -> Path:
-    log = folder / "input.mcap"
-    if not log.exists():
-        assert main(["run", "rest", *QUICK, "--out", str(log)]) == 0
+@pytest.fixture(scope="module")
+def input_log(tmp_path_factory) -> Path:
+    """A run's log, the input of plot (made once for the module)."""
+    log = tmp_path_factory.mktemp("input") / "input.mcap"
+    assert main(["run", "rest", *QUICK, "--out", str(log)]) == 0
     return log
 
 
@@ -78,11 +79,11 @@ def place(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
-def test_an_existing_output_is_refused_without_force_and_replaced_with_it(place, command, capsys):
+def test_an_existing_output_is_refused_without_force_and_replaced_with_it(place, input_log, command, capsys):
     make, name, folder = COMMANDS[command]
     target = place / name
     user = _existing(target, folder)
-    argv = make(str(target), _log(place.parent))
+    argv = make(str(target), input_log)
     assert main(argv) == EXIT_BAD_INPUT
     assert user.read_bytes() == OLD
     assert main([*argv, "--force"]) == 0, capsys.readouterr().err
@@ -93,11 +94,11 @@ def test_an_existing_output_is_refused_without_force_and_replaced_with_it(place,
 
 
 @pytest.mark.parametrize("command", sorted(c for c in COMMANDS if not COMMANDS[c][2]))
-def test_force_replaces_a_hard_link_or_a_symbolic_link_not_the_file_they_name(place, command):
+def test_force_replaces_a_hard_link_or_a_symbolic_link_not_the_file_they_name(place, input_log, command):
     make, name, _ = COMMANDS[command]
     elsewhere = place.parent / "elsewhere"
     elsewhere.write_bytes(OLD)
-    log = _log(place.parent)
+    log = input_log
     for kind in ("hard", "symbolic"):
         target = place / f"{kind}-{name}"
         (os.link if kind == "hard" else os.symlink)(elsewhere, target)
@@ -108,13 +109,15 @@ def test_force_replaces_a_hard_link_or_a_symbolic_link_not_the_file_they_name(pl
 
 @pytest.mark.parametrize("failure", [errno.ENOSPC, errno.EIO])
 @pytest.mark.parametrize("command", sorted(COMMANDS))
-def test_a_disk_that_fails_as_the_output_is_flushed_loses_nothing(place, command, failure, monkeypatch, capsys):
+def test_a_disk_that_fails_as_the_output_is_flushed_loses_nothing(
+    place, input_log, command, failure, monkeypatch, capsys
+):
     # fsync is where a full or failing disk shows (the data was buffered): the command exits 4 in one
     # line, the existing output (replaced only with --force) is as it was, and no temporary is left
     make, name, folder = COMMANDS[command]
     target = place / name
     user = _existing(target, folder)
-    argv = [*make(str(target), _log(place.parent)), "--force"]
+    argv = [*make(str(target), input_log), "--force"]
     before = {p.name: p.read_bytes() for p in place.rglob("*") if p.is_file()}
 
     def failing(fd):
@@ -140,9 +143,9 @@ AS_A_USER = ["setpriv", "--bounding-set=-dac_override,-dac_read_search"] if os.g
 
 @pytest.mark.skipif(AS_A_USER and not shutil.which("setpriv"), reason="root, and no setpriv to drop its capability")
 @pytest.mark.parametrize("command", sorted(COMMANDS))
-def test_a_read_only_folder_is_refused_before_any_work(place, command):
+def test_a_read_only_folder_is_refused_before_any_work(place, input_log, command):
     make, name, _ = COMMANDS[command]
-    log = _log(place.parent)
+    log = input_log
     place.chmod(0o555)
     try:
         done = subprocess.run([*AS_A_USER, sys.executable, "-m", "gyromj", *make(str(place / name), log)],
