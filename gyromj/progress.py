@@ -34,10 +34,24 @@ class Progress:
         unit = f" {self.unit}" if self.unit else ""
         line = f"  {self.label}: {done}/{self.total}{unit}, {elapsed:.0f} s{eta_text(elapsed, done, self.total)}"
         line += f"; {note}" if note else ""
+        global _line_open
         if self.tty:
             print("\r\x1b[K" + line, end="\n" if done >= self.total else "", file=sys.stderr, flush=True)
+            _line_open = done < self.total
         else:
             print(line, file=sys.stderr, flush=True)
+
+
+_line_open = False  # a terminal's progress line waits for its next step
+
+
+def end_line() -> None:
+    """End a terminal's progress line left open (a command that ends early: its last line then starts on
+    a line of its own)."""
+    global _line_open
+    if _line_open:
+        print(file=sys.stderr, flush=True)
+        _line_open = False
 
 
 def note(text: str) -> None:

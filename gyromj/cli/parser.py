@@ -386,4 +386,6 @@ def _say(text: str) -> None:
     """The boundary's one line on standard error; a standard error that cannot take it (full, closed) does
     not change the exit status, which then says it all."""
     with contextlib.suppress(OSError, ValueError, AttributeError):
+        if "gyromj.progress" in sys.modules:  # (a progress line cut short by the error)
+            sys.modules["gyromj.progress"].end_line()
         print(text, file=sys.stderr, flush=True)
