@@ -20,13 +20,6 @@ def _got(value: Any) -> str:
     return f"{type(value).__name__} {echo(repr(value), 60)}"
 
 
-def scenario(name: str, value: Any):
-    """A gyromj Scenario (the argument every entry point takes first)."""
-    from gyromj.scenario import Scenario
-
-    return instance(name, value, Scenario, " (gyromj.load_scenario(name) reads one)")
-
-
 def instance(name: str, value: Any, kind: type, hint: str = "") -> Any:
     if not isinstance(value, kind):
         raise ArgumentTypeError(f"{name} must be a {kind.__module__}.{kind.__qualname__}{hint}, got {_got(value)}")

@@ -32,7 +32,7 @@ from gyromj.names import (
 )
 from gyromj.parameters import Gyro
 from gyromj.rotations import mat_to_quat, quat_to_euler, rot_y, rot_z
-from gyromj.scenario import Scenario
+from gyromj.scenario import Scenario, checked
 
 
 def sensor_slice(model: mujoco.MjModel, name: str) -> slice:
@@ -472,7 +472,7 @@ def build(s: Scenario, lock: Iterable[str] = (), equilibrium: bool = True) -> Sc
     (The world frame travels with the vehicle, so V_p enters through the road, see gyromj.road.)"""
     from gyromj import arguments
 
-    arguments.scenario("s", s)
+    checked(s, "s")
     lock = arguments.strings("lock", lock, "['platform_yaw']")
     held = LAUNCHER_JOINTS if s.fixed_base else EXCITATION_HELD if s.excitation.kind == "pedestal" else ()
     if s.missiles.launch_count:  # a salvo needs the rails, also on a held launcher

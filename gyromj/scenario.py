@@ -252,6 +252,13 @@ def load(
         raise
 
 
+def checked(value: Any, name: str = "scenario") -> Scenario:
+    """A Scenario, the argument every entry point takes first; anything else refused naming it."""
+    from gyromj import arguments
+
+    return arguments.instance(name, value, Scenario, " (gyromj.load_scenario(name) reads one)")
+
+
 def read_toml(path: Path, what: str) -> dict[str, Any]:
     """A TOML file's tables, or ConfigError naming the file and what is wrong with it (``what`` names the
     file's role: "scenario file", "control.weights file")."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from gyromj import arguments
 from gyromj.outputs import check_file, check_output_path, companion_log_path, partial_path
-from gyromj.scenario import Scenario, validate
+from gyromj.scenario import Scenario, checked, validate
 from gyromj.summary import LogRecord, Part, RunSummary
 
 if TYPE_CHECKING:
@@ -288,7 +288,7 @@ def run_scenario(
     from gyromj.simulate import RunResult, loop
     from gyromj.supervise import StopAtStartUp, interruptible
 
-    s = arguments.scenario("scenario", scenario)
+    s = checked(scenario)
     arguments.flag("companions", companions)
     arguments.optional("log", log, LogOptions)
     record_pedestal = arguments.path("record_pedestal", record_pedestal)
@@ -416,7 +416,7 @@ def run_study(
     the prescribed excitation is scaled over).
     Raises PhysicsError if the primary run diverges (its log closed up to the divergence).
     """
-    scenario, duration = arguments.scenario("scenario", scenario), arguments.seconds("duration", duration)
+    scenario, duration = checked(scenario), arguments.seconds("duration", duration)
     s = scenario if duration is None else scenario.model_copy(update={"duration": duration})
     options = {"log": log, "record_pedestal": record_pedestal, "force": force, "stop": stop, "announce": announce}
     return run_scenario(s, **options).summary
