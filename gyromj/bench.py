@@ -254,6 +254,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         check_file(args.json, "--json", args.force)
     s = load(args.scenario, [*args.set, f"duration={args.duration!r}", "sim.progress=false"])
+    if s.duration < 10 * s.sim.ctrl_dt:  # a speed is steps over time: a handful of periods measures the clock
+        raise ValueError(f"--duration must be at least ten control periods ({10 * s.sim.ctrl_dt:g} s) to time "
+                         f"anything, got {args.duration:g}")  # fmt: skip
     steps = round(s.duration / s.sim.timestep)
     cases = {"bare engine": [], "closed loop, no logging": [], "closed loop, logged": []}
     with tempfile.TemporaryDirectory() as tmp:

@@ -185,7 +185,7 @@ class Progress:
     def __init__(self, duration: float, every_s: float = 2.0):
         self.duration, self.every_s = duration, every_s
         self.start_time = self.last = time.perf_counter()
-        self.tty = sys.stderr.isatty()
+        self.tty = sys.stderr is not None and sys.stderr.isatty()
         self.shown = False
 
     def start(self, scene: Scene, data: mujoco.MjData) -> None:

@@ -151,6 +151,10 @@ def load_recording(path: str, start: float, duration: float) -> dict[str, np.nda
             f"= {start + duration:.3f} s"
         )
     keep = r["t"] >= start - 1e-9
+    if keep.sum() < 2:  # (a rate's derivative needs two samples)
+        raise ConfigError(
+            f"excitation.recording: {path!r} holds fewer than two samples from recording_start = {start:g} s on"
+        )
     out = {k: v[keep] for k, v in r.items()}
     out["t"] = out["t"] - out["t"][0]
     for axis in ("pitch", "tilt"):
@@ -182,7 +186,9 @@ class PedestalRecorder:
         replaced only with force, and only by a complete run's); returns where it landed."""
         from gyromj.outputs import write_file
 
-        rows = np.array(self.rows)
+        rows = np.array(self.rows).reshape(-1, 5)  # (none at all: a run shorter than one control period)
+        if len(rows) == 0:
+            raise ConfigError("--record-pedestal: the run recorded no sample (it is shorter than a control period)")
         s = self.scene.scenario
         meta = json.dumps({"scenario": s.name, "seed": s.seed, "parameters": s.flat()}, default=str)
         angles = {"pitch_angle": rows[:, 1] - rows[0, 1], "tilt_angle": rows[:, 2] - rows[0, 2]}

@@ -212,6 +212,32 @@ class LogOptions:
     magnification: float = DEFAULT_MAGNIFICATION
     companions: bool = False
 
+    def __post_init__(self) -> None:  # the Python API's LogOptions, checked as the command line's options are
+        from gyromj import arguments
+        from gyromj.errors import ArgumentTypeError, ConfigError
+
+        object.__setattr__(self, "path", arguments.path("path", self.path))  # (frozen: a str made a Path)
+        if self.path is None or self.path.suffix != ".mcap":
+            raise ConfigError(f"path must be a .mcap file, got {self.path!r}")
+        if not isinstance(self.scenario_source, str):
+            raise ArgumentTypeError(
+                f"scenario_source must be the scenario's TOML text, got {type(self.scenario_source).__name__}"
+            )
+        for name in ("signal_every", "tf_every"):
+            every = getattr(self, name)
+            if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
+                raise ConfigError(f"{name} must be a whole number of control periods >= 1 (or None), got {every!r}")
+        arguments.flag("force", self.force)
+        arguments.flag("live", self.live)
+        arguments.flag("companions", self.companions)
+        if (
+            isinstance(self.live_port, bool)
+            or not isinstance(self.live_port, int)
+            or not 1024 <= self.live_port <= 65535
+        ):
+            raise ConfigError(f"live_port must be an unprivileged port, 1024 to 65535, got {self.live_port!r}")
+        arguments.positive("magnification", self.magnification, allow_none=False)
+
 
 def run_metadata(s: Scenario, extra: dict[str, str] | None = None) -> dict[str, dict[str, str]]:
     """The metadata every gyromj log carries (``gyromj info`` reads it): the run's provenance (scenario, seed,

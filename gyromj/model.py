@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gyromj.errors import ImpossibleInertia
+from gyromj.errors import ConfigError, ImpossibleInertia
 from gyromj.names import (
     CORNERS,
     EXCITATION_HELD,
@@ -435,7 +435,15 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
     except ValueError as exc:
         text = str(exc)
         if "inertia must satisfy" not in text:
-            raise
+            # MuJoCo's compiler's other refusals (a mass or size below its minimum): its lines as one, with
+            # the parameter of the element it names
+            found = re.search(r"Element name '([^']*)'", text)
+            element = found.group(1) if found else ""
+            mapped = INERTIA_PARAMETERS.get(element)
+            named = (f"body {element!r} (its mass, or {mapped})" if mapped else
+                     f"the scene's element {element!r}" if element else "the scene")  # fmt: skip
+            first = text.strip().splitlines()[0].removeprefix("Error: ") if text.strip() else "refused"
+            raise ConfigError(f"{named}: MuJoCo's compiler refuses it: {first}") from None
         # MuJoCo's two lines ("Error: inertia must satisfy A + B >= C ...", "Element name 'x', ...") as one
         found = re.search(r"Element name '([^']*)'", text)
         body = found.group(1) if found else "?"
@@ -559,7 +567,13 @@ def static_equilibrium(
             data.qpos[adr] += eps
             jac[:, k] = (residual() - r) / eps
             data.qpos[adr] -= eps
-        step = np.linalg.solve(jac, -r)
+        try:
+            step = np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError:  # ("Singular matrix", naming nothing)
+            raise ConfigError(
+                "the launcher's static equilibrium cannot be found (its stiffness matrix is singular): a mass, "
+                "inertia or stiffness far out of range; check the launcher's parameters"
+            ) from None
         data.qpos[qadr] += step
         if np.max(np.abs(step)) < tol:
             break

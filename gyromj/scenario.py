@@ -44,7 +44,7 @@ MAX_EXCITATION_SAMPLES = 5e7  # doubles: 400 MB at the limit
 
 
 # A scenario's name names files: what it may hold, and the pattern that says so.
-NAME_RULE = "letters, digits, '-', '_' and '.', starting with a letter or digit"
+NAME_RULE = "1 to 64 letters, digits, '-', '_' and '.', starting with a letter or digit"
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 
 
@@ -186,9 +186,15 @@ def bundled_scenarios() -> list[BundledScenario]:
     return found
 
 
+def _bundled_names() -> set[str]:  # the bundled scenarios' names, from their files
+    return {p.stem for p in scenario_dir().glob("*.toml") if not p.name.endswith(".weights.toml")}
+
+
 def resolve_path(name_or_path: str) -> Path:
     """A bundled scenario's name, or the path of a TOML file."""
     candidate = Path(name_or_path)
+    if candidate.suffix != ".toml" and os.sep not in name_or_path and name_or_path in _bundled_names():
+        return scenario_dir() / f"{name_or_path}.toml"  # a bundled name, whatever the current folder holds
     try:
         present = candidate.exists()
     except OSError as exc:  # "File name too long" and the like: no such scenario either way
@@ -247,6 +253,8 @@ def load(
         # name the option that gave the bad value, not the scenario file
         message = str(exc).removeprefix(f"{path}: ")
         named = [shown for key, shown in given.items() if _names(message, key)]
+        # a rule across fields (sim.ctrl_dt a multiple of sim.timestep) broken by an override of either
+        named = named or [shown for key, shown in given.items() if re.search(rf"\b{re.escape(key)}\b", message)]
         if named:
             raise ConfigError(f"{', '.join(named)}: {message}") from None
         raise

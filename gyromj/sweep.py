@@ -86,6 +86,9 @@ def plan(scenario: str, grid: dict[str, list[str]], seeds: int, overrides: list[
     """Every run of the sweep, each validated (an unknown key or a bad value fails here, before any run)."""
     if seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {seeds}")
+    for key, flag in (("seed", "--seeds"), ("duration", "--duration")):  # (each run's own, set by the plan)
+        if key in grid:
+            raise ConfigError(f"--grid {key}: a sweep sets each run's {key} itself; use {flag}")
     total = seeds * math.prod(len(values) for values in grid.values())
     if total > MAX_RUNS:
         raise ConfigError(f"--grid x --seeds must make at most {MAX_RUNS} runs, got {total}; split the sweep")
@@ -137,7 +140,7 @@ class Progress:
     def __init__(self, total: int, skipped: int, enabled: bool = True):
         self.total, self.skipped, self.done, self.failed = total, skipped, 0, 0
         self.enabled, self.start = enabled, time.perf_counter()
-        self.tty = sys.stderr.isatty()
+        self.tty = sys.stderr is not None and sys.stderr.isatty()
 
     def __call__(self, status: str | None = None) -> None:
         if status is not None:
@@ -224,6 +227,9 @@ def check_sweep_folder(out: Path, runs: list[SweepRun]) -> Path:
     (resumed). A folder holding anything else is refused: a sweep never writes over other files."""
     from gyromj.outputs import LogPathError, check_folder
 
+    here = Path.cwd().resolve()
+    if out.resolve() == here or out.resolve() in here.parents:  # (check_folder's rule, for a resumed one too)
+        raise LogPathError(f"--out {out}: is the current folder or holds it; name a folder of its own")
     if not out.exists():
         return check_folder(out, "--out")
     if not out.is_dir():

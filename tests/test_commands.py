@@ -245,6 +245,7 @@ def test_the_reproduction_names_the_lock_and_what_differs_from_it(monkeypatch):
     from gyromj import reproduce
 
     real = metadata.version
+    monkeypatch.setattr(reproduce, "LOCK", REPO / "requirements.lock")  # (an installed package has none beside it)
     assert "every locked version installed" in reproduce.environment() or "differs" in reproduce.environment()
     monkeypatch.setattr(metadata, "version", lambda name: "0.0" if name == "numpy" else real(name))
     assert re.search(r"differs: .*numpy 0\.0 \(locked \d", reproduce.environment())

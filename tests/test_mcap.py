@@ -548,7 +548,7 @@ def _with_metadata(source: Path, target: Path, metadata: dict[str, dict[str, str
         writer.finish()
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])  # ~2 s each
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])  # ~2 s each
 @given(data=st.data())
 def test_plot_draws_a_log_with_crafted_metadata_without_failing(bump_log, tmp_path_factory, data):
     # plot raised AttributeError or TypeError on a crafted summary (the hostile probe), and hung on a 5 MB

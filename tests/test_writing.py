@@ -107,6 +107,7 @@ def test_force_replaces_a_hard_link_or_a_symbolic_link_not_the_file_they_name(pl
         assert not target.is_symlink() and _valid(target), kind
 
 
+@pytest.mark.slow  # 14 commands run in full (about 30 s): CI's second step runs them
 @pytest.mark.parametrize("failure", [errno.ENOSPC, errno.EIO])
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_a_disk_that_fails_as_the_output_is_flushed_loses_nothing(
@@ -164,6 +165,7 @@ def _terminal_like() -> None:
     os.setpgrp()
 
 
+@pytest.mark.slow  # four runs interrupted (about 20 s): CI's second step runs them
 @pytest.mark.parametrize("after_s", [0.3, 1.0, 2.0, 3.5])
 def test_ctrl_c_at_any_moment_with_force_replaces_nothing_unless_the_run_completed(place, after_s):
     # at start-up, mid-run or as it ends: an interrupted run's outputs land as FILE.partial beside the

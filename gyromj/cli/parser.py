@@ -205,6 +205,14 @@ def main(argv: list[str] | None = None) -> int:
     and a fault of gyromj itself 1 with one line naming it; never a traceback."""
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv else "gyromj"
+    try:
+        os.getcwd()
+    except FileNotFoundError:  # (every relative path, and the worker processes' start, need it)
+        _say("gyromj: the current folder no longer exists (it was deleted); change to one that does")
+        return EXIT_BAD_INPUT
+    for stream in (sys.stdout, sys.stderr):  # a terminal or file that cannot take a character gets a '?'
+        with contextlib.suppress(AttributeError, ValueError, OSError):
+            stream.reconfigure(errors="replace")
     stdout, stderr = sys.stdout, sys.stderr
     if stdout is not None:  # None: the process was started with its standard output closed
         sys.stdout = _Guarded(stdout, "standard output")
@@ -239,6 +247,10 @@ def main(argv: list[str] | None = None) -> int:
         if (stopped := _caused_by_interrupt(exc)) is not None:
             return _interrupted(command, stopped)
         _say(f"{_who(command)}: {exc}")
+        return EXIT_BAD_INPUT
+    except OverflowError as exc:  # a parameter far out of range (1e300) met arithmetic its range does not allow
+        _say(f"{_who(command)}: a value far out of range makes the arithmetic overflow ({_fault(exc)}); "
+             "check the values given")  # fmt: skip
         return EXIT_BAD_INPUT
     except PhysicsError as exc:
         _say(f"{_who(command)}: {exc}")
@@ -388,4 +400,4 @@ def _say(text: str) -> None:
     with contextlib.suppress(OSError, ValueError, AttributeError):
         if "gyromj.progress" in sys.modules:  # (a progress line cut short by the error)
             sys.modules["gyromj.progress"].end_line()
-        print(text, file=sys.stderr, flush=True)
+        print(echo(text, 1000), file=sys.stderr, flush=True)  # (a message that repeats a huge input: cut)

@@ -28,6 +28,10 @@ def _check_port(port: int, busy: bool) -> None:
             raise ValueError(f"--live-port {port}: cannot serve on 127.0.0.1:{port} ({exc.strerror})") from None
 
 
+# The slowest pacing: a 1 ms control period waits at most 1 s of wall time, when a stop is polled
+MIN_RATE = 1e-3
+
+
 def _every(rate_hz: float | None, ctrl_dt: float, flag: str, default: int | None) -> int | None:
     """Control periods per logged sample for a rate in Hz; the rate must divide the control rate."""
     if rate_hz is None:
@@ -63,8 +67,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.record_pedestal is not None:
         record_path = output_file(args.record_pedestal, "--record-pedestal", args, (".npz",))
     _check_port(args.live_port, busy=args.live)
-    if args.rate is not None and not (math.isfinite(args.rate) and args.rate >= 0):
-        raise ValueError(f"--rate must be a number of simulated seconds per second >= 0, got {args.rate:g}")
+    if args.rate is not None and not (math.isfinite(args.rate) and (args.rate == 0 or args.rate >= MIN_RATE)):
+        raise ValueError(
+            f"--rate must be 0 (as fast as it goes) or at least {MIN_RATE:g} simulated seconds per second (a "
+            f"control period then waits at most a second, so that Ctrl-C is heard), got {args.rate:g}"
+        )
     pace = (1.0 if args.live else None) if args.rate is None else (args.rate or None)  # 0: unpaced
     if args.magnify is not None and not (math.isfinite(args.magnify) and 1.0 <= args.magnify <= 1e4):
         raise ValueError(f"--magnify must be a number from 1 to 10000, got {args.magnify:g}")
@@ -84,9 +91,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"  --companion-logs: {s.name} has no companion runs (study.seeds, study.control_off_baseline)",
               file=sys.stderr)  # fmt: skip
 
+    from gyromj.outputs import partial_path
+    from gyromj.scenario import resolve_path
+
     outputs = {"--out": log.path if log else None, "--summary-json": summary_path, "--record-pedestal": record_path}
     for label, path in companion_logs(s, log).items():  # beside the run's log
         outputs[f"the {label} companion's log"] = path
+    if log is not None:  # the name the log is written under until it is complete
+        outputs["the log's temporary name"] = partial_path(log.path)
+    outputs["the scenario file"] = resolve_path(args.scenario)  # (an input: never an output's path)
     check_distinct(outputs)
 
     def announce(text: str) -> None:
@@ -102,7 +115,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             return 128 + stop.received
         except PhysicsError:
             if log is not None:
-                print(f"  log (up to the divergence) written to {log.path}", file=sys.stderr)
+                from gyromj.outputs import landing
+
+                kept = landing(log.path, complete=False)  # (beside an existing log, which it never replaces)
+                print(f"  log (up to the divergence) written to {kept}", file=sys.stderr)
             raise
         # a signal from here on (the outputs being written) is told as one that came after the run
         summary = result.summary

@@ -110,7 +110,13 @@ def design_filter(lin: Linearization, sensors: Sensors, dt: float) -> FilterDesi
     qn = np.diag(np.square(sigma))
     variances = measurement_variances(sensors, dt)
     r = np.diag(np.concatenate([variances[name] for name in rows]))
-    _, p, _ = control.dlqe(ad, bd, c, qn, r)
+    try:
+        _, p, _ = control.dlqe(ad, bd, c, qn, r)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError, control.ControlArgument) as exc:
+        raise ConfigError(
+            f"the Kalman filter has no solution for these sensors' noise ({exc}): check the sensors' noise "
+            "densities (sensors.*_noise), far out of range"
+        ) from None
     p = np.asarray(p)
     m = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
     error_dynamics = (np.eye(ad.shape[0]) - m @ c) @ ad
