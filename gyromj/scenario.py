@@ -124,6 +124,15 @@ class Scenario(Section):
         return self
 
     @model_validator(mode="after")
+    def _companion_seeds_are_seeds(self) -> Scenario:  # (the companions on seed+1 ... failed, the run exit 0)
+        if self.seed + self.study.seeds - 1 > SEED_MAX:
+            raise ValueError(
+                f"seed + study.seeds - 1 must be at most {SEED_MAX} (the companions run on seed+1 ...), got "
+                f"{self.seed} + {self.study.seeds} - 1"
+            )
+        return self
+
+    @model_validator(mode="after")
     def _sizes_fit_in_memory(self) -> Scenario:
         # Arrays sized by the parameters, refused here rather than failing with a MemoryError later.
         samples = self.road.length / self.road.resolution

@@ -374,7 +374,11 @@ def test_seeds_out_of_the_generators_range_are_refused(workdir):
     # tune took --seeds -1 and calibrate --seed 1e23 (refused by numpy after the search started, unnamed)
     for argv, named in ((["tune", "bump", "--seeds", "-1"], "--seeds"),
                         (["calibrate", "--fit", "--out", "c.toml", "--seed", str(2**70)], "--seed"),
-                        (["run", "bump", "--seed", str(2**32)], "seed")):  # fmt: skip
+                        (["run", "bump", "--seed", str(2**32)], "seed"),
+                        # the companions' seeds too (their runs failed and the command exited 0), and tune's
+                        # held-out seed, the one after its last
+                        (["run", "launcher-vibration", "--seed", str(2**32 - 1)], "seed + study.seeds - 1"),
+                        (["tune", "bump", "--seeds", str(2**32 - 1)], "--seeds")):  # fmt: skip
         status, _, err = call(argv)
         assert_one_line_error(status, err)
         assert named in err

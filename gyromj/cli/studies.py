@@ -32,8 +32,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
     from gyromj.scenario import SEED_MAX
 
-    if any(not 0 <= seed <= SEED_MAX for seed in seeds):  # the scenario's seed rule
-        raise ValueError(f"--seeds must be integers from 0 to {SEED_MAX}, got {args.seeds!r}")
+    if any(not 0 <= seed < SEED_MAX for seed in seeds):  # the scenario's rule; the one after the last is held out
+        raise ValueError(f"--seeds must be integers from 0 to {SEED_MAX - 1}, got {args.seeds!r}")
     if args.evaluations < 1:
         raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
     out = output_file(args.out or f"{s.name}.weights.toml", "--out", args, (".toml",))
