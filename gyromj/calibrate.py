@@ -403,11 +403,9 @@ def _toml_value(value) -> str:
 def scenario_toml(scenario: str, given: list[str], header: str, name: str) -> str:
     """The scenario file ``scenario`` under a new name with the overrides ``given`` written into it (its
     tables one level deep, as every scenario file is)."""
-    import tomllib
+    from gyromj.scenario import _set_dotted, parse_override, read_toml, resolve_path
 
-    from gyromj.scenario import _set_dotted, parse_override, resolve_path
-
-    raw = tomllib.loads(resolve_path(scenario).read_text(encoding="utf-8"))
+    raw = read_toml(resolve_path(scenario), "scenario file")
     raw["name"] = name
     for item in given:
         _set_dotted(raw, *parse_override(item))

@@ -33,6 +33,7 @@ from gyromj.compiled import bind, njit, warm_up_with
 from gyromj.controllers.record import ControlRecord
 from gyromj.model import Scene, set_platform_attitude
 from gyromj.names import CORNERS, GYRO_GIMBALS, PEAK_ANGLE_JOINTS, PLATFORM_JOINTS, SPIN_JOINTS
+from gyromj.progress import on_terminal
 from gyromj.road import Followers, RoadProfile, road_followers
 from gyromj.summary import NO_ROTOR, GyroDriftFigures, Part, PeakFigures
 
@@ -185,7 +186,7 @@ class Progress:
     def __init__(self, duration: float, every_s: float = 2.0):
         self.duration, self.every_s = duration, every_s
         self.start_time = self.last = time.perf_counter()
-        self.tty = sys.stderr is not None and sys.stderr.isatty()
+        self.tty = on_terminal()
         self.shown = False
 
     def start(self, scene: Scene, data: mujoco.MjData) -> None:

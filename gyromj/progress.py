@@ -11,6 +11,12 @@ import sys
 import time
 
 
+def on_terminal() -> bool:
+    """Whether standard error is a terminal (a progress line is then rewritten in place); False when it
+    is closed."""
+    return sys.stderr is not None and sys.stderr.isatty()
+
+
 def eta_text(elapsed_s: float, done: int, total: int) -> str:
     """', about N s left' at the mean pace of the steps done ('' before the first or after the last)."""
     if done <= 0 or done >= total:
@@ -25,7 +31,7 @@ class Progress:
     def __init__(self, label: str, total: int, unit: str = "", show: bool = True, clock=time.perf_counter):
         self.label, self.total, self.unit, self.show, self.clock = label, total, unit, show, clock
         self.started = clock()
-        self.tty = show and sys.stderr is not None and sys.stderr.isatty()
+        self.tty = show and on_terminal()
 
     def __call__(self, done: int, note: str = "") -> None:
         if not self.show:

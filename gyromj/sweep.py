@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from gyromj.errors import ConfigError
-from gyromj.progress import eta_text
+from gyromj.progress import eta_text, on_terminal
 from gyromj.scenario import Scenario, load
 
 RESULTS = "results.csv"
@@ -140,7 +140,7 @@ class Progress:
     def __init__(self, total: int, skipped: int, enabled: bool = True):
         self.total, self.skipped, self.done, self.failed = total, skipped, 0, 0
         self.enabled, self.start = enabled, time.perf_counter()
-        self.tty = sys.stderr is not None and sys.stderr.isatty()
+        self.tty = on_terminal()
 
     def __call__(self, status: str | None = None) -> None:
         if status is not None:
